@@ -1,0 +1,1 @@
+"""ROS-free control core of the PADUAV stack (numpy/scipy only)."""

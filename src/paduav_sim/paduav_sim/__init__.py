@@ -1,0 +1,1 @@
+"""PADUAV plant simulator: multibody dynamics, sensors, scenario runner and the plant node."""
