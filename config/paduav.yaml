@@ -24,3 +24,58 @@
       k_p_beta: 2.0               # N m/rad, joint angle gain (eq. 64)
       k_d_beta: 5.0               # N m s/rad, joint rate gain
       hysteresis_delta: 0.1       # rad, delta of the hybrid jump set (eq. 27-28)
+      # control-core additions (not in Table 2; docs/conventions.md, "Control core")
+      force_eps: 0.1              # N, allocation: projection / zero-force blend threshold
+      omega_filter_tau: 0.02      # s, low-pass of the filtered derivative omega_d of R_0,d
+      omega_dot_filter_tau: 0.02  # s, low-pass of omega_dot_d
+      omega_d_max: 20.0           # rad/s, norm clip of the feed-forward omega_d
+      z3_rate_max: 20.0           # rad/s, rate limit of z3 (continuity when f crosses local y)
+      omega_dot_d_max: 200.0      # rad/s^2, norm clip of the feed-forward omega_dot_d
+      beta_dot_filter_tau: 0.02   # s, low-pass of the filtered beta_dot_d
+      thrust_reg_weight: 0.01     # -, Tikhonov weight keeping the min-dbeta split bounded
+    sim:                          # plant simulator (paduav_sim), issue 4
+      physics_rate_hz: 1000.0     # Hz, fixed-step RKMK4 rate of the multibody dynamics
+      control_rate_hz: 200.0      # Hz, controller rate (headless runner and plant node)
+      rotor_time_constant: 0.0    # s, first-order lag of thrust and torque; 0 disables (paper)
+      clip_torque: true           # clip tau_i to +-vehicle.torque_max at the plant
+      divergence_position_error: 5.0  # m, the runner stops when |p - p_d| exceeds this
+    delays:                       # s, transport delay per feedback stream (paper Section 5)
+      position: 0.02              # s, GPS-like localisation
+      velocity: 0.02              # s
+      attitude: 0.01              # s, IMU and filter latency
+      angular_velocity: 0.01      # s
+      joint_angle: 0.01           # s, joint encoder link
+      joint_rate: 0.01            # s
+    noise:                        # white Gaussian measurement noise, standard deviation per axis
+      position: 0.005             # m (world)
+      velocity: 0.01              # m/s (world)
+      attitude_deg: 0.2           # deg, rotation vector about body axes
+      angular_velocity: 0.01      # rad/s (body)
+      joint_angle_deg: 0.2        # deg
+      joint_rate: 0.02            # rad/s
+    disturbance:                  # persistent external disturbance (paper Section 5, no values)
+      force: [0.2, -0.2, 0.0]     # N, constant world force at the body centre
+      torque: [0.0, 0.0, 0.0]     # N m, constant body torque (body FLU)
+      force_std: 0.3              # N, Gaussian part per world axis, held resample_period
+      torque_std: 0.01            # N m, Gaussian part per body axis
+      resample_period: 0.05       # s
+    nodes:                        # ROS 2 node stack (paduav_control.nodes, docs/node_stack.md)
+      controller: singularity_free  # position-control allocation: singularity_free | baseline
+      thrust_method: min_dbeta    # thrust split of Algorithm 1: min_dbeta | equal_split
+      diagnostics_period: 1.0     # s (wall clock), period of each node's /diagnostics status
+      stale_timeout: 2.0          # s (wall clock), an input silent this long is reported stale
+      qos_depth: 10               # history depth of every data topic (RELIABLE, KEEP_LAST)
+      plant:                      # plant_simulator node (paduav_sim.plant_node)
+        mode: lockstep            # lockstep (deterministic) | realtime (wall-clock pacing)
+        command_timeout: 2.0      # s (wall), lockstep: wait for a step's commands, then report
+        timeout_action: hold_last  # command after a timeout / for a stale command: hold_last | zero
+        max_consecutive_timeouts: 5  # abort the run (exit 3) after this many in a row; 0 never
+        max_command_age: 0.05     # s (sim), realtime: an older command is stale
+        wait_for_graph: true      # lockstep: start when every node of the stack is connected
+        startup_timeout: 60.0     # s (wall), then start anyway (reported)
+        startup_settle: 0.5       # s (wall), between a complete graph and the first step
+    stack:                        # the `stack` runner (paduav_control.nodes.stack)
+      executor: single            # single (SingleThreadedExecutor) | events (EventsExecutor)
+      stop_grace: 8.0             # s, SIGINT -> SIGTERM -> SIGKILL grace when stopping
+    recording:                    # `stack --record BAG` (rosbags library, rosbag2 format)
+      storage: mcap               # mcap | sqlite3

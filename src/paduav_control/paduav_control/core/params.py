@@ -50,6 +50,15 @@ class Gains:
     k_p_beta: float = 2.0         # N m / rad
     k_d_beta: float = 5.0         # N m s / rad
     hysteresis_delta: float = 0.1  # rad
+    # additions of the control core (not in Table 2; docs/conventions.md)
+    force_eps: float = 0.1              # N, allocation projection / zero-force threshold
+    omega_filter_tau: float = 0.02      # s, low-pass of the filtered omega_d
+    omega_dot_filter_tau: float = 0.02  # s, low-pass of the filtered omega_dot_d
+    omega_d_max: float = 20.0           # rad/s, norm clip of omega_d
+    z3_rate_max: float = 20.0           # rad/s, rate limit of z3 (degenerate-force continuity)
+    omega_dot_d_max: float = 200.0      # rad/s^2, norm clip of omega_dot_d
+    beta_dot_filter_tau: float = 0.02   # s, low-pass of the filtered beta_dot_d
+    thrust_reg_weight: float = 0.01     # -, Tikhonov weight of the min-dbeta split
 
 
 @dataclass

@@ -1,0 +1,60 @@
+# MAVLink bridge (paduav_control mavlink_bridge): one autopilot link per subplane.
+# Format: a ROS 2 parameter file (pass it with --ros-args --params-file, or set the node's
+# config_file parameter to it). Units are SI; *_deg keys are degrees, converted once on load.
+# This example: two PX4 SITL / bench autopilots on UDP (PX4's offboard link sends to udpin ports).
+# docs/mavlink_bridge.md explains every key; the values below are the defaults unless noted.
+/mavlink_bridge:
+  ros__parameters:
+    stream_rate_hz: 50.0          # Hz, setpoint stream per subplane (>= 10; PX4 needs > 2)
+    heartbeat_rate_hz: 1.0        # Hz, our HEARTBEAT (MAV_TYPE_ONBOARD_CONTROLLER)
+    command_timeout_s: 0.2        # s, a command older than this is never sent (safe action)
+    heartbeat_timeout_s: 3.0      # s, no autopilot HEARTBEAT for this long: link down
+    body_attitude_timeout_s: 0.5  # s, max age of /paduav/odom and ATTITUDE_QUATERNION for beta
+    ack_timeout_s: 0.5            # s, wait for COMMAND_ACK before a retry
+    command_retries: 3            # retries after the first COMMAND_LONG (confirmation 1, 2, ...)
+    mode_confirm_timeout_s: 2.0   # s, wait for HEARTBEAT to show armed / the new mode
+    max_off_axis_deg: 15.0        # deg, joint estimate: warn when R_b^T R_s is this far off Ry
+    status_rate_hz: 10.0          # Hz, bridge_status, battery and joint_states publishing
+    subplane1:
+      url: udpin:0.0.0.0:14540    # udpin:HOST:PORT | udpout:HOST:PORT | tcp:HOST:PORT |
+                                  # serial:/dev/ttyX[:BAUD]
+      baud: 921600                # serial only
+      target_system: 1            # MAV_SYS_ID of subplane 1's autopilot; others are ignored
+      target_component: 1         # autopilot component (MAV_COMP_ID_AUTOPILOT1)
+      source_system: 1            # our system id (default: target_system, as a companion)
+      source_component: 191       # MAV_COMP_ID_ONBOARD_COMPUTER
+      autopilot: px4              # px4 | ardupilot (mode numbers)
+      profile: attitude_thrust    # actuator_controls | attitude_thrust | rates_thrust
+      offboard_mode: OFFBOARD     # mode of ~/set_offboard (px4 OFFBOARD, ardupilot GUIDED_NOGPS)
+      fallback_mode: previous     # mode to go back to when the other subplane refuses offboard
+      safe_action: stop_streaming  # stop_streaming (autopilot failsafe after COM_OF_LOSS_T) |
+                                   # level_hover (level attitude, hover_thrust_n)
+      hover_thrust_n: 12.27       # N, level_hover thrust (one subplane's share of m_L g / 2)
+      torque_max_nm: [2.0, 2.0, 0.5]   # N m, actuator_controls normalisation per FLU axis
+      thrust_calibration:         # N <-> normalised thrust; from a thrust-stand test
+        type: table               # table | quadratic (coefficients: [c0, c1, c2]) |
+                                  # linear (thrust_max_n: ...)
+        u: [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
+        thrust_n: [0.0, 3.2, 10.4, 20.0, 30.4, 40.0]
+      signing_key_file: ''        # MAVLink 2 signing key (64 hex chars or 32 bytes); '' = off
+      signing_link_id: 1
+      allow_unsigned: false       # with a key: accept unsigned frames too (not recommended)
+      limits:                     # plausibility: beyond these a command is rejected, not clipped
+        thrust_n: 100.0
+        thrust_min_n: -1.0
+        torque_nm: 10.0
+        rate_deg: 1146.0          # deg/s (20 rad/s); or rate: [rad/s]
+        quat_norm_tol: 0.1
+    subplane2:
+      url: udpin:0.0.0.0:14541
+      target_system: 2
+      target_component: 1
+      source_system: 2
+      autopilot: px4
+      profile: attitude_thrust
+      safe_action: stop_streaming
+      hover_thrust_n: 12.27
+      thrust_calibration:
+        type: table
+        u: [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
+        thrust_n: [0.0, 3.2, 10.4, 20.0, 30.4, 40.0]

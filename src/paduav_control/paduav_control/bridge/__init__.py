@@ -1,0 +1,1 @@
+"""MAVLink bridge core (ROS-free): frames, calibration, profiles, links, safety, services."""

@@ -1,0 +1,295 @@
+"""Bridge configuration: a ROS 2 parameter tree (``config/bridge.yaml``) as dataclasses.
+
+The schema is flat enough to be passed to the node as ROS 2 parameters (no nested lists):
+see ``config/bridge.yaml`` for every key with its unit and default. Keys ending in ``_deg`` are
+degrees and are converted to radians when the file is read (``core.params``).
+"""
+
+from dataclasses import dataclass, field
+import math
+import os
+
+import numpy as np
+
+from paduav_control.bridge.calibration import CalibrationError, ThrustCurve
+from paduav_control.bridge.modes import AUTOPILOTS, ModeError, set_mode_params
+
+PROFILES = ('actuator_controls', 'attitude_thrust', 'rates_thrust')
+SAFE_ACTIONS = ('stop_streaming', 'level_hover')
+URL_PREFIXES = ('udpin:', 'udpout:', 'udp:', 'tcp:', 'tcpin:', 'serial:', '/dev/')
+MAV_COMP_ID_ONBOARD_COMPUTER = 191
+MIN_STREAM_RATE_HZ = 10.0
+
+
+class ConfigError(ValueError):
+    """The bridge configuration is malformed; the message names the key."""
+
+
+@dataclass
+class Limits:
+    """Plausibility limits: a command outside them is rejected (never sent), not clipped."""
+
+    thrust_n: float = 100.0        # N, |T| above this is a bug upstream, not a saturation
+    thrust_min_n: float = -1.0     # N, below this (beyond rounding) is rejected
+    torque_nm: float = 10.0        # N m, any |tau_i| component above this is rejected
+    rate: float = 20.0             # rad/s, any |omega_d| component above this is rejected
+    quat_norm_tol: float = 0.1     # | |q| - 1 | above this is rejected (else q is normalised)
+
+
+@dataclass
+class SubplaneConfig:
+    """One subplane's autopilot link and output profile."""
+
+    index: int = 1
+    url: str = 'udpin:127.0.0.1:14540'
+    baud: int = 921600
+    target_system: int = 1
+    target_component: int = 1
+    source_system: int = 1
+    source_component: int = MAV_COMP_ID_ONBOARD_COMPUTER
+    autopilot: str = 'px4'
+    profile: str = 'attitude_thrust'
+    offboard_mode: str = 'OFFBOARD'
+    fallback_mode: str = 'previous'
+    safe_action: str = 'stop_streaming'
+    hover_thrust_n: float = 12.27
+    torque_max_nm: np.ndarray = field(default_factory=lambda: np.array([2.0, 2.0, 0.5]))
+    thrust_curve: ThrustCurve = field(default_factory=lambda: ThrustCurve.linear(40.0))
+    signing_key: bytes = b''
+    signing_link_id: int = 0
+    allow_unsigned: bool = False
+    limits: Limits = field(default_factory=Limits)
+
+
+@dataclass
+class BridgeConfig:
+    """Whole-bridge settings and the two subplanes."""
+
+    stream_rate_hz: float = 50.0
+    heartbeat_rate_hz: float = 1.0
+    command_timeout_s: float = 0.2
+    heartbeat_timeout_s: float = 3.0
+    body_attitude_timeout_s: float = 0.5
+    ack_timeout_s: float = 0.5
+    command_retries: int = 3
+    mode_confirm_timeout_s: float = 2.0
+    max_off_axis: float = math.radians(15.0)
+    status_rate_hz: float = 10.0
+    subplanes: list = field(default_factory=list)
+
+
+def _num(tree, key, default, name, lo=None, hi=None, integer=False):
+    value = tree.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f'{name}.{key}: expected a number, got {value!r}')
+    if integer:
+        if int(value) != value:
+            raise ConfigError(f'{name}.{key}: expected an integer, got {value!r}')
+        value = int(value)
+    else:
+        value = float(value)
+    if not math.isfinite(value):
+        raise ConfigError(f'{name}.{key}: must be finite')
+    if lo is not None and value < lo:
+        raise ConfigError(f'{name}.{key}: must be >= {lo}, got {value!r}')
+    if hi is not None and value > hi:
+        raise ConfigError(f'{name}.{key}: must be <= {hi}, got {value!r}')
+    return value
+
+
+def _str(tree, key, default, name, choices=None):
+    value = tree.get(key, default)
+    if not isinstance(value, str):
+        raise ConfigError(f'{name}.{key}: expected a string, got {value!r}')
+    if choices is not None and value not in choices:
+        raise ConfigError(f'{name}.{key}: expected one of {choices}, got {value!r}')
+    return value
+
+
+def _bool(tree, key, default, name):
+    value = tree.get(key, default)
+    if not isinstance(value, bool):
+        raise ConfigError(f'{name}.{key}: expected true or false, got {value!r}')
+    return value
+
+
+def load_signing_key(path):
+    """Read a MAVLink 2 signing key: 64 hex characters or exactly 32 raw bytes.
+
+    Parameters
+    ----------
+    path : str
+        Key file; should be readable by the bridge's user only.
+
+    Returns
+    -------
+    bytes
+        The 32-byte secret key.
+    """
+    try:
+        with open(path, 'rb') as stream:
+            data = stream.read()
+    except OSError as exc:
+        raise ConfigError(f'signing_key_file {path!r}: cannot read: {exc}') from exc
+    text = data.strip()
+    if len(text) == 64:
+        try:
+            return bytes.fromhex(text.decode('ascii'))
+        except (UnicodeDecodeError, ValueError):
+            pass
+    if len(data) == 32:
+        return data
+    raise ConfigError(
+        f'signing_key_file {path!r}: expected 64 hex characters or 32 raw bytes, '
+        f'got {len(data)} bytes')
+
+
+KNOWN_SUBPLANE_KEYS = {
+    'url', 'baud', 'target_system', 'target_component', 'source_system', 'source_component',
+    'autopilot', 'profile', 'offboard_mode', 'fallback_mode', 'safe_action', 'hover_thrust_n',
+    'torque_max_nm', 'thrust_calibration', 'signing_key_file', 'signing_link_id',
+    'allow_unsigned', 'limits',
+}
+KNOWN_TOP_KEYS = {
+    'stream_rate_hz', 'heartbeat_rate_hz', 'command_timeout_s', 'heartbeat_timeout_s',
+    'body_attitude_timeout_s', 'ack_timeout_s', 'command_retries', 'mode_confirm_timeout_s',
+    'max_off_axis', 'status_rate_hz', 'subplane1', 'subplane2', 'config_file', 'use_sim_time',
+}
+
+
+def _calibration(tree, name):
+    cal = tree.get('thrust_calibration', {'type': 'linear', 'thrust_max_n': 40.0})
+    if not isinstance(cal, dict):
+        raise ConfigError(f'{name}.thrust_calibration: expected a mapping')
+    cal = dict(cal)
+    if cal.get('type') == 'table':
+        # Flat lists keep the file a valid ROS 2 parameter file (no nested lists).
+        u, t = cal.get('u'), cal.get('thrust_n')
+        if not isinstance(u, list) or not isinstance(t, list) or len(u) != len(t):
+            raise ConfigError(
+                f'{name}.thrust_calibration: table needs lists u and thrust_n of equal length')
+        cal['points'] = list(zip(u, t))
+    try:
+        return ThrustCurve.from_config(cal)
+    except CalibrationError as exc:
+        raise ConfigError(f'{name}.thrust_calibration: {exc}') from exc
+
+
+def _limits(tree, name):
+    sec = tree.get('limits', {}) or {}
+    if not isinstance(sec, dict):
+        raise ConfigError(f'{name}.limits: expected a mapping')
+    d = Limits()
+    known = {'thrust_n', 'thrust_min_n', 'torque_nm', 'rate', 'quat_norm_tol'}
+    for key in sec:
+        if key not in known:
+            raise ConfigError(f'{name}.limits.{key}: unknown key (known: {sorted(known)})')
+    return Limits(
+        thrust_n=_num(sec, 'thrust_n', d.thrust_n, name + '.limits', lo=0.0),
+        thrust_min_n=_num(sec, 'thrust_min_n', d.thrust_min_n, name + '.limits', hi=0.0),
+        torque_nm=_num(sec, 'torque_nm', d.torque_nm, name + '.limits', lo=0.0),
+        rate=_num(sec, 'rate', d.rate, name + '.limits', lo=0.0),
+        quat_norm_tol=_num(sec, 'quat_norm_tol', d.quat_norm_tol, name + '.limits', lo=0.0,
+                           hi=0.5),
+    )
+
+
+def subplane_from_tree(index, tree, base_dir=None):
+    """Validate one ``subplane{index}`` mapping into :class:`SubplaneConfig`."""
+    name = f'subplane{index}'
+    if not isinstance(tree, dict):
+        raise ConfigError(f'{name}: expected a mapping')
+    for key in tree:
+        if key not in KNOWN_SUBPLANE_KEYS:
+            raise ConfigError(f'{name}.{key}: unknown key')
+    url = _str(tree, 'url', f'udpin:127.0.0.1:{14540 + index - 1}', name)
+    if not url.startswith(URL_PREFIXES):
+        raise ConfigError(f'{name}.url: expected udpin:/udpout:/tcp:/serial device, got {url!r}')
+    autopilot = _str(tree, 'autopilot', 'px4', name, AUTOPILOTS)
+    target_system = _num(tree, 'target_system', index, name, 1, 255, integer=True)
+    default_mode = 'OFFBOARD' if autopilot == 'px4' else 'GUIDED_NOGPS'
+    offboard_mode = _str(tree, 'offboard_mode', default_mode, name)
+    fallback_mode = _str(tree, 'fallback_mode', 'previous', name)
+    try:
+        set_mode_params(autopilot, offboard_mode)
+        if fallback_mode != 'previous':
+            set_mode_params(autopilot, fallback_mode)
+    except ModeError as exc:
+        raise ConfigError(f'{name}: {exc}') from exc
+    torque_max = tree.get('torque_max_nm', [2.0, 2.0, 0.5])
+    try:
+        torque_max = np.asarray(torque_max, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f'{name}.torque_max_nm: expected three numbers') from exc
+    if torque_max.shape != (3,) or not np.all(np.isfinite(torque_max)) or np.any(torque_max <= 0):
+        raise ConfigError(f'{name}.torque_max_nm: expected three positive numbers')
+    key_file = _str(tree, 'signing_key_file', '', name)
+    key = b''
+    if key_file:
+        if base_dir and not os.path.isabs(key_file):
+            key_file = os.path.join(base_dir, key_file)
+        key = load_signing_key(key_file)
+    cfg = SubplaneConfig(
+        index=index,
+        url=url,
+        baud=_num(tree, 'baud', 921600, name, 1, 10_000_000, integer=True),
+        target_system=target_system,
+        target_component=_num(tree, 'target_component', 1, name, 0, 255, integer=True),
+        source_system=_num(tree, 'source_system', target_system, name, 1, 255, integer=True),
+        source_component=_num(tree, 'source_component', MAV_COMP_ID_ONBOARD_COMPUTER, name,
+                              1, 255, integer=True),
+        autopilot=autopilot,
+        profile=_str(tree, 'profile', 'attitude_thrust', name, PROFILES),
+        offboard_mode=offboard_mode,
+        fallback_mode=fallback_mode,
+        safe_action=_str(tree, 'safe_action', 'stop_streaming', name, SAFE_ACTIONS),
+        hover_thrust_n=_num(tree, 'hover_thrust_n', 12.27, name, lo=0.0),
+        torque_max_nm=torque_max,
+        thrust_curve=_calibration(tree, name),
+        signing_key=key,
+        signing_link_id=_num(tree, 'signing_link_id', index, name, 0, 255, integer=True),
+        allow_unsigned=_bool(tree, 'allow_unsigned', False, name),
+        limits=_limits(tree, name),
+    )
+    if cfg.limits.thrust_n < cfg.thrust_curve.thrust_max:
+        raise ConfigError(f'{name}.limits.thrust_n must be >= the calibration maximum '
+                          f'{cfg.thrust_curve.thrust_max} N')
+    if cfg.safe_action == 'level_hover' and not (
+            cfg.thrust_curve.thrust_min <= cfg.hover_thrust_n <= cfg.thrust_curve.thrust_max):
+        raise ConfigError(f'{name}.hover_thrust_n: outside the calibration range')
+    return cfg
+
+
+def config_from_tree(tree, base_dir=None):
+    """Validate a whole parameter tree (radians already converted) into :class:`BridgeConfig`."""
+    if not isinstance(tree, dict):
+        raise ConfigError('bridge configuration: expected a mapping')
+    for key in tree:
+        if key not in KNOWN_TOP_KEYS:
+            raise ConfigError(f'{key}: unknown key')
+    name = 'bridge'
+    cfg = BridgeConfig(
+        stream_rate_hz=_num(tree, 'stream_rate_hz', 50.0, name, MIN_STREAM_RATE_HZ, 500.0),
+        heartbeat_rate_hz=_num(tree, 'heartbeat_rate_hz', 1.0, name, 0.2, 10.0),
+        command_timeout_s=_num(tree, 'command_timeout_s', 0.2, name, 0.01, 0.9),
+        heartbeat_timeout_s=_num(tree, 'heartbeat_timeout_s', 3.0, name, 0.2, 30.0),
+        body_attitude_timeout_s=_num(tree, 'body_attitude_timeout_s', 0.5, name, 0.01, 10.0),
+        ack_timeout_s=_num(tree, 'ack_timeout_s', 0.5, name, 0.01, 10.0),
+        command_retries=_num(tree, 'command_retries', 3, name, 0, 20, integer=True),
+        mode_confirm_timeout_s=_num(tree, 'mode_confirm_timeout_s', 2.0, name, 0.0, 30.0),
+        max_off_axis=_num(tree, 'max_off_axis', math.radians(15.0), name, 0.0, math.pi),
+        status_rate_hz=_num(tree, 'status_rate_hz', 10.0, name, 0.1, 100.0),
+    )
+    for i in (1, 2):
+        cfg.subplanes.append(subplane_from_tree(i, tree.get(f'subplane{i}', {}), base_dir))
+    return cfg
+
+
+def load_config(path):
+    """Read and validate ``config/bridge.yaml`` (a ROS 2 parameter file)."""
+    from paduav_control.core.params import ParamsError, read_parameter_tree
+    try:
+        tree = read_parameter_tree(path)
+    except ParamsError as exc:
+        raise ConfigError(str(exc)) from exc
+    return config_from_tree(tree, base_dir=os.path.dirname(os.path.abspath(path)))

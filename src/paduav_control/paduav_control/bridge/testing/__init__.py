@@ -1,0 +1,1 @@
+"""Test helpers shipped with the bridge: a simulated PX4/ArduPilot autopilot."""

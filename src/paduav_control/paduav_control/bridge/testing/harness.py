@@ -1,0 +1,79 @@
+"""Loopback harness: a bridge wired to two simulated autopilots over real UDP on 127.0.0.1."""
+
+import copy
+import time
+
+from paduav_control.bridge.bridge import Bridge
+from paduav_control.bridge.config import config_from_tree
+from paduav_control.bridge.testing.sim_autopilot import SimAutopilot
+
+
+def wait_for(predicate, timeout=5.0, period=0.01):
+    """Poll ``predicate`` until true or ``timeout`` [s]; return its last value."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(period)
+    return predicate()
+
+
+def deep_update(base, extra):
+    """Recursively merge mapping ``extra`` into a copy of ``base``."""
+    out = copy.deepcopy(base)
+    for key, value in (extra or {}).items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = deep_update(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+BASE_TREE = {
+    'stream_rate_hz': 50.0,
+    'command_timeout_s': 0.2,
+    'heartbeat_timeout_s': 3.0,
+    'ack_timeout_s': 0.3,
+    'command_retries': 3,
+    'subplane1': {'url': 'udpin:127.0.0.1:0', 'target_system': 1, 'autopilot': 'px4',
+                  'profile': 'attitude_thrust',
+                  'thrust_calibration': {'type': 'linear', 'thrust_max_n': 40.0}},
+    'subplane2': {'url': 'udpin:127.0.0.1:0', 'target_system': 2, 'autopilot': 'px4',
+                  'profile': 'attitude_thrust',
+                  'thrust_calibration': {'type': 'linear', 'thrust_max_n': 40.0}},
+}
+
+
+class Loopback:
+    """Bridge (udpin on ephemeral ports) plus one SimAutopilot per subplane (udpout to it).
+
+    Parameters
+    ----------
+    tree : dict, optional
+        Overrides merged into :data:`BASE_TREE`.
+    sim_kwargs : list of dict, optional
+        Extra SimAutopilot arguments per subplane.
+    """
+
+    def __init__(self, tree=None, sim_kwargs=None):
+        self.cfg = config_from_tree(deep_update(BASE_TREE, tree))
+        self.bridge = Bridge(self.cfg)
+        self.bridge.start()
+        sim_kwargs = sim_kwargs or [{}, {}]
+        self.sims = []
+        for i, link in enumerate(self.bridge.links):
+            port = link.transport.local_address[1]
+            kw = dict(sysid=link.cfg.target_system, autopilot=link.cfg.autopilot)
+            kw.update(sim_kwargs[i])
+            self.sims.append(SimAutopilot(f'udpout:127.0.0.1:{port}', **kw).start())
+
+    def wait_up(self, timeout=10.0):
+        """Wait until both links are up."""
+        return wait_for(lambda: all(lk.link_up for lk in self.bridge.links), timeout)
+
+    def close(self):
+        """Stop everything."""
+        self.bridge.stop()
+        for sim in self.sims:
+            sim.stop()

@@ -1,0 +1,228 @@
+"""The full PADUAV control chain (Figure 7) for the headless runner and the benchmarks.
+
+position controller (eq. 55) -> position-control allocation (eqs. 31-35, singularity-free or
+baseline) -> hybrid attitude controller (eqs. 24-29, 55) -> thrust allocation (Algorithm 1,
+eqs. 56-63) -> joint trackers (eq. 64) -> per-subplane commands, clipped and reported.
+
+The ROS nodes call the modules separately; this class runs them on plain floats (the modules'
+``update_fast`` forms) so that one step fits the 50 us budget of issue 7.
+
+NaN policy: a NaN/Inf anywhere in the state, the reference or dt raises
+:class:`~paduav_control.core.errors.InvalidInput` BEFORE any memory is touched (the caller can
+skip the sample and keep its last command); a non-finite internal result (never expected)
+raises :class:`~paduav_control.core.errors.NumericalError`. No command with a NaN is ever
+returned. Saturation (thrust at T_max, torque at torque_max) is applied and reported in
+``ControlOutput.saturated`` / ``thrust_saturated`` / ``torque_saturated``.
+"""
+
+from dataclasses import dataclass, field
+import math
+
+import numpy as np
+
+from .allocation import AllocationMemory, BaselineAllocator, FlatnessAllocator
+from .attitude import AttitudeMemory, HybridAttitudeController, residual_inertia
+from .errors import InvalidInput, NumericalError
+from .joint import JointTracker
+from .position import PositionController
+from .so3 import _mat_to_quat, _mm, _quat_to_mat, _ry
+from .thrust_allocation import ThrustAllocation, ThrustAllocator
+from .types import AttitudeSetpoint, SubplaneCommand
+
+
+@dataclass
+class ControlOutput:
+    """One control step.
+
+    Attributes
+    ----------
+    commands : (SubplaneCommand, SubplaneCommand) for subplanes 1 (+x) and 2 (-x)
+    setpoint : AttitudeSetpoint (R_0,d, omega_d, omega_dot_d, F0)
+    force_world : (3,) F_ext,d [N, world, net, gravity not included]
+    force_nograv : (3,) F_ext,d + m_L g e3 [N, world]
+    tau_body : (3,) desired body torque tau_b,d [N m, body] (eq. 55)
+    allocation : ThrustAllocation (Algorithm 1 diagnostics)
+    xi_e : (3,) hybrid attitude error representative [rad]
+    attitude_jumps : number of hybrid jumps since reset
+    thrust_saturated, torque_saturated, saturated : bool
+    valid : bool, always True for a returned output (invalid inputs raise)
+    t : float, state time stamp [s]
+    """
+
+    commands: tuple = ()
+    setpoint: AttitudeSetpoint = field(default_factory=AttitudeSetpoint)
+    force_world: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    force_nograv: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    tau_body: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    allocation: ThrustAllocation = field(default_factory=ThrustAllocation)
+    xi_e: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    attitude_jumps: int = 0
+    thrust_saturated: bool = False
+    torque_saturated: bool = False
+    saturated: bool = False
+    valid: bool = True
+    t: float = 0.0
+
+
+def _clip(x, lim):
+    if x > lim:
+        return lim, True
+    if x < -lim:
+        return -lim, True
+    return x, False
+
+
+class PaduavController:
+    """Full PADUAV controller.
+
+    Parameters
+    ----------
+    params : PaduavParams (``load_params()``)
+    allocation : 'singularity_free' (FlatnessAllocator, default) or 'baseline'
+        (BaselineAllocator, the conventional ZYX allocation singular at pitch pi/2)
+    thrust_method : 'min_dbeta' (default) or 'equal_split'
+    """
+
+    def __init__(self, params, allocation='singularity_free', thrust_method='min_dbeta'):
+        v, g = params.vehicle, params.gains
+        self.params = params
+        self.mass = float(v.mass_total)
+        self.position = PositionController(self.mass, g.k_p, g.k_v)
+        kw = dict(force_eps=g.force_eps, omega_filter_tau=g.omega_filter_tau,
+                  omega_dot_filter_tau=g.omega_dot_filter_tau, omega_d_max=g.omega_d_max,
+                  omega_dot_d_max=g.omega_dot_d_max, z3_rate_max=g.z3_rate_max)
+        if allocation == 'singularity_free':
+            self.allocator = FlatnessAllocator(self.mass, v.gravity, **kw)
+        elif allocation == 'baseline':
+            self.allocator = BaselineAllocator(self.mass, v.gravity, **kw)
+        else:
+            raise ValueError(f"allocation must be 'singularity_free' or 'baseline', "
+                             f'got {allocation!r}')
+        self.allocation_name = allocation
+        self.M_res = residual_inertia(v)
+        self.attitude = HybridAttitudeController(self.M_res, g.k_xi, g.k_omega,
+                                                 g.hysteresis_delta)
+        self.thrust = ThrustAllocator(v.arm_length, v.thrust_max, method=thrust_method,
+                                      beta_dot_filter_tau=g.beta_dot_filter_tau,
+                                      reg_weight=g.thrust_reg_weight)
+        self.joint = JointTracker(g.k_p_beta, g.k_d_beta)
+        self.torque_max = tuple(float(c) for c in v.torque_max)
+        self.thrust_max = float(v.thrust_max)
+        self.reset()
+
+    def reset(self):
+        """Forget all memories (hybrid state, previous z3/R_0,d, previous beta_d, filters)."""
+        self.alloc_memory = AllocationMemory()
+        self.att_memory = AttitudeMemory()
+        self.thrust_memory = None       # seeded with the measured beta on the first update
+
+    def update(self, state, ref, dt):
+        """Run one control step.
+
+        Parameters
+        ----------
+        state : BodyState (measured, possibly delayed)
+        ref : FlatReference (p, v, a; theta, psi)
+        dt : float, time since the previous update [s] (filters; <= 0 holds them)
+
+        Returns
+        -------
+        ControlOutput
+
+        Raises
+        ------
+        InvalidInput
+            NaN/Inf in the state, reference or dt, or a zero quaternion; memories untouched.
+        NumericalError
+            A non-finite internal result (not expected).
+        """
+        try:
+            p = (float(state.p[0]), float(state.p[1]), float(state.p[2]))
+            v = (float(state.v[0]), float(state.v[1]), float(state.v[2]))
+            q = (float(state.q[0]), float(state.q[1]), float(state.q[2]), float(state.q[3]))
+            om = (float(state.omega[0]), float(state.omega[1]), float(state.omega[2]))
+            beta = (float(state.beta[0]), float(state.beta[1]))
+            bdot = (float(state.beta_dot[0]), float(state.beta_dot[1]))
+            pd = (float(ref.p[0]), float(ref.p[1]), float(ref.p[2]))
+            vd = (float(ref.v[0]), float(ref.v[1]), float(ref.v[2]))
+            ad = (float(ref.a[0]), float(ref.a[1]), float(ref.a[2]))
+            theta, psi, dt = float(ref.theta), float(ref.psi), float(dt)
+        except (TypeError, ValueError, IndexError) as exc:
+            raise InvalidInput(f'malformed state or reference: {exc}') from exc
+        total = (sum(p) + sum(v) + sum(q) + sum(om) + sum(beta) + sum(bdot) + sum(pd) + sum(vd)
+                 + sum(ad) + theta + psi + dt)
+        if total - total != 0.0:
+            self._raise_nonfinite(state, ref, dt)
+        if q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3] < 1e-12:
+            raise InvalidInput('state.q has zero norm')
+
+        F = self.position.update_tuple(p, v, pd, vd, ad)
+        R0d, F0, amem = self.allocator.update_fast(F, theta, psi, self.alloc_memory, dt)
+        R = _quat_to_mat(q)
+        tau, attmem = self.attitude.update_fast(R, om, R0d, amem.omega_d, amem.omega_dot_d,
+                                                self.att_memory)
+        tmem = self.thrust_memory
+        if tmem is None:
+            tmem = self.thrust.initial_memory(beta)
+        r, tmem = self.thrust.update_fast(F0[0], F0[2], tau[0], tau[1], tau[2], tmem, dt)
+        T1, T2, b1, b2, bd1, bd2, t1x, t2x, t1z, t2z, sat1, sat2 = r[:12]
+        ju = self.joint.update_one
+        t1y = ju(beta[0], bdot[0], b1, bd1)
+        t2y = ju(beta[1], bdot[1], b2, bd2)
+        tmx, tmy, tmz = self.torque_max
+        t1x, s1x = _clip(t1x, tmx)
+        t1y, s1y = _clip(t1y, tmy)
+        t1z, s1z = _clip(t1z, tmz)
+        t2x, s2x = _clip(t2x, tmx)
+        t2y, s2y = _clip(t2y, tmy)
+        t2z, s2z = _clip(t2z, tmz)
+        torque_sat = s1x or s1y or s1z or s2x or s2y or s2z
+        thrust_sat = sat1 or sat2
+        wd = amem.omega_d
+        chk = (T1 + T2 + b1 + b2 + bd1 + bd2 + t1x + t1y + t1z + t2x + t2y + t2z + sum(R0d)
+               + sum(wd) + sum(amem.omega_dot_d) + sum(tau))
+        if chk - chk != 0.0:
+            raise NumericalError('non-finite control output (internal error)')
+
+        stamp = float(state.t)
+        cmds = []
+        for i, (Ti, bi, bdi, tx, ty, tz, si) in enumerate(
+                ((T1, b1, bd1, t1x, t1y, t1z, sat1), (T2, b2, bd2, t2x, t2y, t2z, sat2))):
+            Ryb = _ry(bi)
+            c, s = Ryb[0], Ryb[2]
+            # subplane angular velocity in {S_i}: Ry(beta)^T omega_d + beta_dot e2
+            wsub = (c * wd[0] - s * wd[2], wd[1] + bdi, s * wd[0] + c * wd[2])
+            cmds.append(SubplaneCommand(
+                subplane=i + 1, thrust=Ti, torque=np.array((tx, ty, tz)), beta_d=bi,
+                beta_dot_d=bdi, q_d=np.array(_mat_to_quat(_mm(R0d, Ryb))),
+                omega_d=np.array(wsub), saturated=bool(si), t=stamp))
+        alloc = ThrustAllocation(
+            thrust=np.array((T1, T2)), beta_d=np.array((b1, b2)), beta_dot_d=np.array((bd1, bd2)),
+            tau_x=np.array((r[6], r[7])), tau_z=np.array((r[8], r[9])),
+            saturated=bool(thrust_sat), saturated_each=(bool(sat1), bool(sat2)),
+            thrust_unclipped=np.array(r[12:14]), T_x=np.array(r[14:16]), T_z=np.array(r[16:18]))
+        setpoint = AttitudeSetpoint(q_d=np.array(_mat_to_quat(R0d)), omega_d=np.array(wd),
+                                    omega_dot_d=np.array(amem.omega_dot_d),
+                                    force_body=np.array(F0), t=float(ref.t))
+        mg = self.mass * self.allocator.gravity
+        out = ControlOutput(
+            commands=(cmds[0], cmds[1]), setpoint=setpoint, force_world=np.array(F),
+            force_nograv=np.array((F[0], F[1], F[2] + mg)), tau_body=np.array(tau),
+            allocation=alloc, xi_e=np.array(attmem.xi), attitude_jumps=attmem.jumps,
+            thrust_saturated=bool(thrust_sat), torque_saturated=bool(torque_sat),
+            saturated=bool(thrust_sat or torque_sat), valid=True, t=stamp)
+        # commit the memories only after a fully successful step
+        self.alloc_memory, self.att_memory, self.thrust_memory = amem, attmem, tmem
+        return out
+
+    @staticmethod
+    def _raise_nonfinite(state, ref, dt):
+        bad = []
+        for name, obj, attrs in (('state', state, ('p', 'v', 'q', 'omega', 'beta', 'beta_dot')),
+                                 ('ref', ref, ('p', 'v', 'a', 'theta', 'psi'))):
+            for a in attrs:
+                if not np.all(np.isfinite(np.asarray(getattr(obj, a), dtype=float))):
+                    bad.append(f'{name}.{a}')
+        if not math.isfinite(dt):
+            bad.append('dt')
+        raise InvalidInput('non-finite input: ' + ', '.join(bad or ['?']))

@@ -1,0 +1,189 @@
+"""Attitude controller node: attitude setpoint and state -> body torque -> thrust allocation.
+
+The node runs two core stages in sequence, because both work on the same stamp and the body
+torque has no other consumer: the hybrid geometric attitude tracker (eqs. 24-29, 55,
+:class:`paduav_control.core.attitude.HybridAttitudeController`) and Algorithm 1's
+singularity-free thrust allocation (eqs. 56-63,
+:class:`paduav_control.core.thrust_allocation.ThrustAllocator`).
+
+Inputs: ``/paduav/attitude_setpoint`` (paduav_msgs/AttitudeSetpoint) and ``/paduav/odom``
+(nav_msgs/Odometry; q delayed by ``delays.attitude``, omega by ``delays.angular_velocity``).
+Outputs, stamped with the input stamp: ``/paduav/subplane{1,2}/allocation``
+(paduav_msgs/SubplaneCommand with thrust T_i, torque (tau_ix, 0, tau_iz), beta_i,d and its rate;
+the joint trackers fill tau_iy) and ``/paduav/body_wrench`` (geometry_msgs/WrenchStamped, frame
+``base_link``: force F0, torque tau_b,d; diagnostics).
+"""
+
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+from sensor_msgs.msg import JointState
+
+from paduav_control.core import so3
+from paduav_control.core.errors import InvalidInput
+from paduav_control.core.types import SubplaneCommand
+from paduav_control.nodes.common import (
+    BODY_FRAME,
+    clip_symmetric,
+    command_to_msg,
+    data_qos,
+    delay_spec,
+    DelayedSignal,
+    gain_specs,
+    joint_state_to_arrays,
+    msg_to_setpoint,
+    ns_to_sec,
+    odom_to_state,
+    PaduavNode,
+    ParamSpec,
+    Rejected,
+    run_single,
+    StampSynchronizer,
+    TOPICS,
+    vehicle_specs,
+    wrench_to_msg,
+)
+from paduav_msgs.msg import (
+    AttitudeSetpoint as AttitudeSetpointMsg,
+    SubplaneCommand as SubplaneCommandMsg,
+)
+
+SPECS = vehicle_specs() + gain_specs() + [
+    delay_spec('attitude', 0.01, 'the odometry orientation'),
+    delay_spec('angular_velocity', 0.01, 'the odometry angular velocity'),
+    delay_spec('joint_angle', 0.01, 'the joint angles (seed of the allocation continuity)'),
+    ParamSpec('nodes.thrust_method', 'min_dbeta', 'thrust split of Algorithm 1', '',
+              choices=('min_dbeta', 'equal_split')),
+    ParamSpec('sim.control_rate_hz', 200.0, 'control rate; its period is the time step of the '
+              'first step and of a step whose stamp does not advance', 'Hz', 0.0, 1e5,
+              low_open=True, read_only=True),
+]
+
+
+def subplane_setpoint(q_body_d, omega_body_d, beta_d, beta_dot_d):
+    """Desired subplane attitude R_0,d Ry(beta_d) (x, y, z, w) and rate (subplane frame).
+
+    Informative fields of the command (``orientation_desired``, ``angular_velocity_desired``),
+    used by an autopilot that tracks the subplane attitude (MAVLink bridge).
+    """
+    Ry = so3.Ry(beta_d)
+    q = so3.matrix_to_quat(so3.quat_to_matrix(q_body_d) @ Ry)
+    omega = Ry.T @ np.asarray(omega_body_d, dtype=float) + np.array([0.0, beta_dot_d, 0.0])
+    return q, omega
+
+
+class AttitudeControllerNode(PaduavNode):
+    """Glue around the hybrid attitude controller and the thrust allocator."""
+
+    def __init__(self, **kwargs):
+        super().__init__('attitude_controller', SPECS, **kwargs)
+        self._build()
+        self._att = DelayedSignal(self.p('delays.attitude'))
+        self._rate = DelayedSignal(self.p('delays.angular_velocity'))
+        self._beta = DelayedSignal(self.p('delays.joint_angle'))
+        self._last_ns = None
+        self._sync = StampSynchronizer(('setpoint', 'odom', 'joint_states'), self._fire)
+        qos = data_qos(self.p('nodes.qos_depth'))
+        self._pubs = [self.create_publisher(SubplaneCommandMsg,
+                                            TOPICS['allocation'].format(i=i), qos)
+                      for i in (1, 2)]
+        self._wrench_pub = self.create_publisher(WrenchStamped, TOPICS['body_wrench'], qos)
+        self.create_subscription(AttitudeSetpointMsg, TOPICS['attitude_setpoint'],
+                                 self._on_setpoint, qos)
+        self.create_subscription(Odometry, TOPICS['odom'], self._on_odom, qos)
+        self.create_subscription(JointState, TOPICS['joint_states'], self._on_joints, qos)
+        self.watch_input('attitude_setpoint')
+        self.watch_input('odom')
+        self.watch_input('joint_states')
+
+    def _build(self):
+        chain = self.core_chain(thrust_method=self.p('nodes.thrust_method'))
+        self._ctrl = chain.attitude
+        self._alloc = chain.thrust
+        self._torque_max = [float(x) for x in chain.torque_max]
+        self._att_memory = self._ctrl.initial_memory()
+        self._alloc_memory = None  # seeded with the measured (delayed) beta on the first step
+
+    def _on_setpoint(self, msg):
+        try:
+            ns, sp = msg_to_setpoint(msg)
+        except Rejected as exc:
+            self.reject('attitude_setpoint', exc)
+            return
+        self.seen('attitude_setpoint')
+        if not self._sync.add('setpoint', ns, sp):
+            self.count('attitude_setpoint.late')
+
+    def _on_odom(self, msg):
+        try:
+            ns, state = odom_to_state(msg)
+        except Rejected as exc:
+            self.reject('odom', exc)
+            return
+        self.seen('odom')
+        self._att.push(ns, state.q)
+        self._rate.push(ns, state.omega)
+        if not self._sync.add('odom', ns, None):
+            self.count('odom.late')
+
+    def _on_joints(self, msg):
+        try:
+            ns, beta, _ = joint_state_to_arrays(msg)
+        except Rejected as exc:
+            self.reject('joint_states', exc)
+            return
+        self.seen('joint_states')
+        self._beta.push(ns, beta)
+        if not self._sync.add('joint_states', ns, None):
+            self.count('joint_states.late')
+
+    def _fire(self, ns, inputs):
+        if self.take_reconfigure():
+            self._build()
+        sp = inputs['setpoint']
+        q = self._att.get(ns)[1]
+        omega = self._rate.get(ns)[1]
+        nominal = 1.0 / self.p('sim.control_rate_hz')
+        dt = ns_to_sec(ns - self._last_ns) if self._last_ns is not None else nominal
+        if not dt > 0.0:
+            dt = nominal
+        alloc_memory = self._alloc_memory
+        if alloc_memory is None:
+            alloc_memory = self._alloc.initial_memory(self._beta.get(ns)[1])
+        try:
+            tau_b, att_memory = self._ctrl.update(q, omega, sp, self._att_memory)
+            alloc, alloc_memory = self._alloc.update(sp.force_body, tau_b, alloc_memory, dt)
+        except InvalidInput as exc:
+            self.count('core_rejected')
+            self.get_logger().warn(f'attitude controller: {exc}', throttle_duration_sec=1.0)
+            return
+        self._att_memory, self._alloc_memory = att_memory, alloc_memory
+        self._last_ns = ns
+        if alloc.saturated:
+            self.count('thrust_saturated')
+        tmx, _, tmz = self._torque_max
+        for k, pub in enumerate(self._pubs):
+            q_i, omega_i = subplane_setpoint(sp.q_d, sp.omega_d, alloc.beta_d[k],
+                                             alloc.beta_dot_d[k])
+            tau_x, sat_x = clip_symmetric(float(alloc.tau_x[k]), tmx)
+            tau_z, sat_z = clip_symmetric(float(alloc.tau_z[k]), tmz)
+            if sat_x or sat_z:
+                self.count('torque_saturated')
+            cmd = SubplaneCommand(
+                subplane=k + 1, thrust=float(alloc.thrust[k]),
+                torque=np.array([tau_x, 0.0, tau_z]),
+                beta_d=float(alloc.beta_d[k]), beta_dot_d=float(alloc.beta_dot_d[k]),
+                q_d=q_i, omega_d=omega_i, saturated=bool(alloc.saturated_each[k]))
+            pub.publish(command_to_msg(cmd, ns, SubplaneCommandMsg))
+        self._wrench_pub.publish(wrench_to_msg(sp.force_body, tau_b, ns, BODY_FRAME,
+                                               WrenchStamped))
+        self.count('published')
+
+
+def main(args=None):
+    """Run the attitude controller node (attitude tracking and thrust allocation)."""
+    return run_single(AttitudeControllerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

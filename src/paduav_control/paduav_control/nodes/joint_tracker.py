@@ -1,0 +1,116 @@
+"""Joint tracker node, one per subplane: allocation + joint state -> final subplane command.
+
+Parameter ``subplane`` (1 or 2) selects the joint ``beta<i>`` and the topics
+``/paduav/subplane<i>/allocation`` (input, paduav_msgs/SubplaneCommand from the attitude
+controller) and ``/paduav/subplane<i>/command`` (output). Joint input ``/paduav/joint_states``
+(sensor_msgs/JointState; the angle delayed by ``delays.joint_angle``, the rate by
+``delays.joint_rate``). The output is the allocation with ``torque.y`` = tau_iy of eq. 64
+(:class:`paduav_control.core.joint.JointTracker`), stamped with the input stamp.
+"""
+
+from sensor_msgs.msg import JointState
+
+from paduav_control.core.errors import InvalidInput
+from paduav_control.nodes.common import (
+    clip_symmetric,
+    command_to_msg,
+    data_qos,
+    delay_spec,
+    DelayedSignal,
+    gain_specs,
+    joint_state_to_arrays,
+    msg_to_command,
+    PaduavNode,
+    ParamSpec,
+    Rejected,
+    run_single,
+    StampSynchronizer,
+    TOPICS,
+    vehicle_specs,
+)
+from paduav_msgs.msg import SubplaneCommand as SubplaneCommandMsg
+
+SPECS = vehicle_specs() + gain_specs() + [
+    ParamSpec('subplane', 1, 'which subplane (joint beta<i>) this tracker drives', '', 1, 2,
+              read_only=True),
+    delay_spec('joint_angle', 0.01, 'the joint angle'),
+    delay_spec('joint_rate', 0.01, 'the joint rate'),
+]
+
+
+class JointTrackerNode(PaduavNode):
+    """Glue around :class:`JointTracker` for one subplane."""
+
+    def __init__(self, node_name=None, **kwargs):
+        super().__init__(node_name or 'joint_tracker', SPECS, **kwargs)
+        self.subplane = int(self.p('subplane'))
+        self._index = self.subplane - 1
+        self._build()
+        self._angle = DelayedSignal(self.p('delays.joint_angle'))
+        self._rate = DelayedSignal(self.p('delays.joint_rate'))
+        self._sync = StampSynchronizer(('allocation', 'joint_states'), self._fire)
+        qos = data_qos(self.p('nodes.qos_depth'))
+        self._pub = self.create_publisher(
+            SubplaneCommandMsg, TOPICS['command'].format(i=self.subplane), qos)
+        self.create_subscription(SubplaneCommandMsg,
+                                 TOPICS['allocation'].format(i=self.subplane),
+                                 self._on_allocation, qos)
+        self.create_subscription(JointState, TOPICS['joint_states'], self._on_joints, qos)
+        self.watch_input('allocation')
+        self.watch_input('joint_states')
+
+    def _build(self):
+        chain = self.core_chain()
+        self._tracker = chain.joint
+        self._tau_y_max = float(chain.torque_max[1])
+
+    def _on_allocation(self, msg):
+        try:
+            ns, cmd = msg_to_command(msg, self.subplane)
+        except Rejected as exc:
+            self.reject('allocation', exc)
+            return
+        self.seen('allocation')
+        if not self._sync.add('allocation', ns, cmd):
+            self.count('allocation.late')
+
+    def _on_joints(self, msg):
+        try:
+            ns, beta, beta_dot = joint_state_to_arrays(msg)
+        except Rejected as exc:
+            self.reject('joint_states', exc)
+            return
+        self.seen('joint_states')
+        self._angle.push(ns, float(beta[self._index]))
+        self._rate.push(ns, float(beta_dot[self._index]))
+        if not self._sync.add('joint_states', ns, None):
+            self.count('joint_states.late')
+
+    def _fire(self, ns, inputs):
+        if self.take_reconfigure():
+            self._build()
+        cmd = inputs['allocation']
+        beta = self._angle.get(ns)[1]
+        beta_dot = self._rate.get(ns)[1]
+        try:
+            tau_y = self._tracker.update(beta, beta_dot, cmd.beta_d, cmd.beta_dot_d)
+        except InvalidInput as exc:
+            self.count('core_rejected')
+            self.get_logger().warn(f'joint tracker: {exc}', throttle_duration_sec=1.0)
+            return
+        tau_y, saturated = clip_symmetric(float(tau_y), self._tau_y_max)
+        if saturated:
+            self.count('torque_saturated')
+        cmd.torque = cmd.torque.copy()
+        cmd.torque[1] = tau_y
+        self._pub.publish(command_to_msg(cmd, ns, SubplaneCommandMsg))
+        self.count('published')
+
+
+def main(args=None):
+    """Run one joint tracker (``-p subplane:=1`` or ``2``; name it with ``-r __node:=...``)."""
+    return run_single(JointTrackerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,334 @@
+"""ROS 2 node: the MAVLink bridge between the PADUAV controller and the two subplane autopilots.
+
+Subscribes
+    ``/paduav/subplane{1,2}/command`` (paduav_msgs/SubplaneCommand), ``/paduav/odom``
+    (nav_msgs/Odometry: body attitude, for the joint-angle estimate).
+Publishes
+    ``/paduav/subplane{i}/bridge_status`` (paduav_msgs/BridgeStatus),
+    ``/paduav/subplane{i}/battery`` (sensor_msgs/BatteryState), ``/diagnostics``
+    (diagnostic_msgs/DiagnosticArray: message rates, drops, heartbeat age, safety state),
+    ``/paduav/bridge/joint_states`` (sensor_msgs/JointState: estimated beta1, beta2).
+Services (std_srvs/Trigger, both subplanes together, both or neither)
+    ``~/arm``, ``~/disarm``, ``~/set_offboard``.
+
+Parameters
+----------
+    ``config_file`` (path of a bridge YAML, default: the installed ``config/bridge.yaml``) and
+    every key of that file as a ROS parameter (``subplane1.url``, ``stream_rate_hz``, ...), which
+    override the file. See ``docs/mavlink_bridge.md``.
+
+All MAVLink work runs in the bridge's own I/O thread (``paduav_control.bridge``); timing is
+steady (wall) time whatever ``use_sim_time`` says: the autopilots run in real time.
+"""
+
+import math
+import os
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: I100
+from nav_msgs.msg import Odometry
+import numpy as np
+import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import BatteryState, JointState
+from std_srvs.srv import Trigger
+
+from paduav_control.bridge.bridge import Bridge
+from paduav_control.bridge.config import config_from_tree, ConfigError, KNOWN_TOP_KEYS
+from paduav_control.core.params import convert_degrees, read_parameter_tree
+from paduav_control.core.types import SubplaneCommand
+from paduav_msgs.msg import BridgeStatus, SubplaneCommand as SubplaneCommandMsg
+
+JOINT_NAMES = ('beta1', 'beta2')
+
+
+def default_bridge_config():
+    """Installed ``share/paduav_control/config/bridge.yaml``, or the repository's, or None."""
+    candidates = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.append(os.path.join(get_package_share_directory('paduav_control'), 'config',
+                                       'bridge.yaml'))
+    except Exception:  # noqa: BLE001 - not installed through colcon
+        pass
+    here = os.path.dirname(os.path.abspath(__file__))
+    for up in range(2, 6):
+        candidates.append(os.path.join(here, *(['..'] * up), 'config', 'bridge.yaml'))
+    for path in candidates:
+        if os.path.isfile(path):
+            return os.path.abspath(path)
+    return ''
+
+
+def _nest(flat):
+    tree = {}
+    for name, value in flat.items():
+        node = tree
+        parts = name.split('.')
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+        node[parts[-1]] = value
+    return tree
+
+
+def _merge(dst, src):
+    for key, value in src.items():
+        if isinstance(value, dict) and isinstance(dst.get(key), dict):
+            _merge(dst[key], value)
+        else:
+            dst[key] = value
+    return dst
+
+
+def msg_to_command(msg, subplane):
+    """paduav_msgs/SubplaneCommand -> core.types.SubplaneCommand (values unchecked)."""
+    q = msg.orientation_desired
+    w = msg.angular_velocity_desired
+    return SubplaneCommand(
+        subplane=int(msg.subplane) if msg.subplane else subplane,
+        thrust=float(msg.thrust),
+        torque=np.array([msg.torque.x, msg.torque.y, msg.torque.z]),
+        beta_d=float(msg.joint_angle_desired), beta_dot_d=float(msg.joint_rate_desired),
+        q_d=np.array([q.x, q.y, q.z, q.w]), omega_d=np.array([w.x, w.y, w.z]),
+        saturated=bool(msg.saturated))
+
+
+class MavlinkBridgeNode(Node):
+    """The bridge node; see the module docstring.
+
+    Parameters
+    ----------
+    bridge : paduav_control.bridge.bridge.Bridge, optional
+        A ready bridge (tests); by default one is built from the parameters.
+    **kwargs
+        Passed to :class:`rclpy.node.Node`.
+    """
+
+    def __init__(self, bridge=None, **kwargs):
+        kwargs.setdefault('automatically_declare_parameters_from_overrides', True)
+        super().__init__('mavlink_bridge', **kwargs)
+        if not self.has_parameter('config_file'):
+            self.declare_parameter('config_file', default_bridge_config())
+        self.cfg = self._load_config() if bridge is None else bridge.cfg
+        self.bridge = bridge or Bridge(self.cfg)
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        data_group = MutuallyExclusiveCallbackGroup()
+        self.service_group = ReentrantCallbackGroup()
+        self.status_pubs, self.battery_pubs = {}, {}
+        for i in (1, 2):
+            self.create_subscription(
+                SubplaneCommandMsg, f'/paduav/subplane{i}/command',
+                lambda msg, i=i: self._on_command(msg, i), qos, callback_group=data_group)
+            self.status_pubs[i] = self.create_publisher(
+                BridgeStatus, f'/paduav/subplane{i}/bridge_status', qos)
+            self.battery_pubs[i] = self.create_publisher(
+                BatteryState, f'/paduav/subplane{i}/battery', qos)
+        self.create_subscription(Odometry, '/paduav/odom', self._on_odom, qos,
+                                 callback_group=data_group)
+        self.joint_pub = self.create_publisher(JointState, '/paduav/bridge/joint_states', qos)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', qos)
+        for name, fn in (('~/arm', self.bridge.arm), ('~/disarm', self.bridge.disarm),
+                         ('~/set_offboard', self.bridge.set_offboard)):
+            self.create_service(Trigger, name, lambda req, res, fn=fn, name=name:
+                                self._on_trigger(fn, name, res),
+                                callback_group=self.service_group)
+        self.create_timer(1.0 / self.cfg.status_rate_hz, self._publish_status,
+                          callback_group=data_group, clock=self.steady)
+        self.create_timer(1.0, self._publish_diagnostics, callback_group=data_group,
+                          clock=self.steady)
+        self._last_counts = {}
+        self._last_diag_t = None
+        self._last_safe = {1: None, 2: None}
+        self.bridge.start()
+        for link in self.bridge.links:
+            c = link.cfg
+            self.get_logger().info(
+                f'subplane {c.index}: {c.url} -> system {c.target_system}/{c.target_component}'
+                f' ({c.autopilot}, {c.profile}, safe action {c.safe_action}'
+                f'{", signed" if c.signing_key else ""})')
+
+    # ----------------------------------------------------------------- configuration
+    def _load_config(self):
+        path = self.get_parameter('config_file').value
+        tree = {}
+        if path:
+            tree = read_parameter_tree(path)
+        flat = {name: p.value for name, p in self.get_parameters_by_prefix('').items()
+                if name not in ('config_file', 'use_sim_time')}
+        overrides = convert_degrees(_nest(flat))
+        unknown = [k for k in overrides if k not in KNOWN_TOP_KEYS]
+        for key in unknown:
+            overrides.pop(key)   # e.g. vehicle.* from a shared /** parameter file
+        tree = _merge(tree, overrides)
+        tree.pop('config_file', None)
+        tree.pop('use_sim_time', None)
+        try:
+            return config_from_tree(tree, base_dir=os.path.dirname(path) if path else None)
+        except ConfigError as exc:
+            raise ConfigError(f'{path or "parameters"}: {exc}') from exc
+
+    # ----------------------------------------------------------------- inputs
+    def _now(self):
+        return self.bridge.clock()
+
+    def _on_command(self, msg, i):
+        reason = self.bridge.link(i).submit_command(msg_to_command(msg, i), self._now())
+        if reason is not None:
+            self.get_logger().warn(f'subplane {i}: command rejected: {reason}',
+                                   throttle_duration_sec=1.0)
+
+    def _on_odom(self, msg):
+        q = msg.pose.pose.orientation
+        self.bridge.set_body_attitude([q.x, q.y, q.z, q.w], self._now())
+
+    def _on_trigger(self, fn, name, response):
+        self.get_logger().info(f'{name} requested')
+        try:
+            ok, message = fn()
+        except Exception as exc:  # noqa: BLE001 - a service must answer
+            ok, message = False, f'internal error: {exc!r}'
+        response.success, response.message = bool(ok), message
+        log = self.get_logger().info if ok else self.get_logger().error
+        log(f'{name}: {message}')
+        return response
+
+    # ----------------------------------------------------------------- outputs
+    def _publish_status(self):
+        now = self._now()
+        stamp = self.get_clock().now().to_msg()
+        betas = []
+        for i in (1, 2):
+            st = self.bridge.status(i, now)
+            m = BridgeStatus()
+            m.header.stamp = stamp
+            m.header.frame_id = f'subplane{i}'
+            m.subplane = i
+            m.link_up = st.link_up
+            m.heartbeat_age = st.heartbeat_age if math.isfinite(st.heartbeat_age) else -1.0
+            m.armed = st.armed
+            m.mode = st.mode
+            m.custom_mode = st.custom_mode & 0xFFFFFFFF
+            m.system_status = st.system_status & 0xFF
+            m.autopilot = st.autopilot
+            m.profile = st.profile
+            m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w = (
+                float(v) for v in st.orientation)
+            (m.angular_velocity.x, m.angular_velocity.y,
+             m.angular_velocity.z) = (float(v) for v in st.angular_velocity)
+            m.joint_angle_estimate = float(st.joint_angle_estimate)
+            m.streaming = st.streaming
+            m.safe_action_active = st.safe_action_active
+            m.safe_reason = st.safe_reason
+            m.commands_received = st.commands_received & 0xFFFFFFFF
+            m.commands_rejected = st.commands_rejected & 0xFFFFFFFF
+            m.setpoints_sent = st.setpoints_sent & 0xFFFFFFFF
+            m.saturations = st.saturations & 0xFFFFFFFF
+            m.last_statustext = st.last_statustext
+            self.status_pubs[i].publish(m)
+            if self._last_safe[i] != (st.safe_action_active, st.safe_reason):
+                self._last_safe[i] = (st.safe_action_active, st.safe_reason)
+                if st.safe_action_active:
+                    self.get_logger().warn(
+                        f'subplane {i}: safe action {self.cfg.subplanes[i - 1].safe_action}: '
+                        f'{st.safe_reason}')
+                else:
+                    self.get_logger().info(f'subplane {i}: streaming setpoints')
+            b = BatteryState()
+            b.header.stamp = stamp
+            b.header.frame_id = f'subplane{i}'
+            b.voltage = float(st.voltage)
+            b.current = -float(st.current) if math.isfinite(st.current) else math.nan
+            b.percentage = float(st.remaining)
+            b.charge = b.capacity = b.design_capacity = math.nan
+            b.temperature = math.nan
+            b.power_supply_status = BatteryState.POWER_SUPPLY_STATUS_DISCHARGING
+            b.power_supply_technology = BatteryState.POWER_SUPPLY_TECHNOLOGY_LIPO
+            b.present = math.isfinite(st.voltage)
+            self.battery_pubs[i].publish(b)
+            betas.append(float(st.joint_angle_estimate))
+        js = JointState()
+        js.header.stamp = stamp
+        js.name = list(JOINT_NAMES)
+        js.position = betas
+        self.joint_pub.publish(js)
+
+    def _publish_diagnostics(self):
+        now = self._now()
+        dt = None if self._last_diag_t is None else now - self._last_diag_t
+        self._last_diag_t = now
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        for i in (1, 2):
+            st = self.bridge.status(i, now)
+            s = DiagnosticStatus()
+            s.name = f'mavlink_bridge: subplane{i}'
+            s.hardware_id = self.cfg.subplanes[i - 1].url
+            level, text = 0, 'streaming' if st.streaming else 'idle'
+            if not st.link_up:
+                level, text = 2, 'link down'
+            elif st.safe_action_active and st.setpoints_sent:
+                level, text = 1, 'safe action: ' + st.safe_reason
+            if math.isfinite(st.joint_off_axis) and st.joint_off_axis > self.cfg.max_off_axis:
+                level = max(level, 1)
+                text += f'; joint estimate off-axis {math.degrees(st.joint_off_axis):.1f} deg'
+            s.level = bytes([level])
+            s.message = text
+            values = {
+                'heartbeat_age_s': f'{st.heartbeat_age:.3f}', 'armed': st.armed,
+                'mode': st.mode, 'safe_action_active': st.safe_action_active,
+                'safe_reason': st.safe_reason, 'drops': st.drops, 'rx_foreign': st.rx_foreign,
+                'rx_bad': st.rx_bad, 'rx_errors': st.rx_errors,
+                'commands_received': st.commands_received,
+                'commands_rejected': st.commands_rejected,
+                'setpoints_sent': st.setpoints_sent, 'saturations': st.saturations,
+                'link_down_events': st.link_down_events,
+                'joint_angle_estimate': st.joint_angle_estimate,
+                'joint_off_axis': st.joint_off_axis,
+                'loop_errors': self.bridge.loop_errors,
+            }
+            counts = {f'rx.{k}': v for k, v in st.rx_counts.items()}
+            counts.update({f'tx.{k}': v for k, v in st.tx_counts.items()})
+            for key, total in counts.items():
+                prev = self._last_counts.get((i, key))
+                if dt and prev is not None:
+                    values[f'{key}.rate_hz'] = f'{(total - prev) / dt:.1f}'
+                self._last_counts[(i, key)] = total
+            s.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(values.items())]
+            arr.status.append(s)
+        self.diag_pub.publish(arr)
+
+    def close(self):
+        """Stop the bridge's I/O thread and close the links."""
+        self.bridge.stop()
+
+
+def main(args=None):
+    """Entry point: ``ros2 run paduav_control mavlink_bridge --ros-args --params-file ...``."""
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = MavlinkBridgeNode()
+        executor = MultiThreadedExecutor(num_threads=4)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception as exc:  # noqa: BLE001 - start-up errors (bad config, busy port) exit 1
+        print(f'mavlink_bridge: error: {type(exc).__name__}: {exc}', file=sys.stderr, flush=True)
+        code = 1
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,100 @@
+"""Position controller node: state and reference -> commanded net force F_ext,d (eqs. 30, 55).
+
+Inputs: ``/paduav/odom`` (nav_msgs/Odometry, delayed by ``delays.position`` for p and
+``delays.velocity`` for v) and ``/paduav/reference`` (paduav_msgs/FlatReference).
+Output: ``/paduav/force_command`` (geometry_msgs/WrenchStamped, frame ``world``: force =
+F_ext,d, the desired NET force without gravity; torque zero), stamped with the input stamp.
+It fires once per stamp, when the odometry and the reference with that stamp have both arrived.
+"""
+
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+
+from paduav_control.core.errors import InvalidInput
+from paduav_control.nodes.common import (
+    data_qos,
+    delay_spec,
+    DelayedSignal,
+    gain_specs,
+    msg_to_reference,
+    odom_to_state,
+    PaduavNode,
+    Rejected,
+    run_single,
+    StampSynchronizer,
+    TOPICS,
+    vehicle_specs,
+    WORLD_FRAME,
+    wrench_to_msg,
+)
+from paduav_msgs.msg import FlatReference as FlatReferenceMsg
+
+SPECS = vehicle_specs() + gain_specs() + [
+    delay_spec('position', 0.02, 'the odometry position'),
+    delay_spec('velocity', 0.02, 'the odometry velocity'),
+]
+
+
+class PositionControllerNode(PaduavNode):
+    """Glue around the core's position controller (``PaduavController.position``)."""
+
+    def __init__(self, **kwargs):
+        super().__init__('position_controller', SPECS, **kwargs)
+        self._build()
+        self._pos = DelayedSignal(self.p('delays.position'))
+        self._vel = DelayedSignal(self.p('delays.velocity'))
+        self._sync = StampSynchronizer(('odom', 'reference'), self._fire)
+        qos = data_qos(self.p('nodes.qos_depth'))
+        self._pub = self.create_publisher(WrenchStamped, TOPICS['force_command'], qos)
+        self.create_subscription(Odometry, TOPICS['odom'], self._on_odom, qos)
+        self.create_subscription(FlatReferenceMsg, TOPICS['reference'], self._on_reference, qos)
+        self.watch_input('odom')
+        self.watch_input('reference')
+
+    def _build(self):
+        self._ctrl = self.core_chain().position
+
+    def _on_odom(self, msg):
+        try:
+            ns, state = odom_to_state(msg)
+        except Rejected as exc:
+            self.reject('odom', exc)
+            return
+        self.seen('odom')
+        self._pos.push(ns, state.p)
+        self._vel.push(ns, state.v)
+        if not self._sync.add('odom', ns, None):
+            self.count('odom.late')
+
+    def _on_reference(self, msg):
+        try:
+            ns, ref = msg_to_reference(msg)
+        except Rejected as exc:
+            self.reject('reference', exc)
+            return
+        self.seen('reference')
+        if not self._sync.add('reference', ns, ref):
+            self.count('reference.late')
+
+    def _fire(self, ns, inputs):
+        if self.take_reconfigure():
+            self._build()
+        p = self._pos.get(ns)[1]
+        v = self._vel.get(ns)[1]
+        try:
+            force = self._ctrl.update(p, v, inputs['reference'])
+        except InvalidInput as exc:
+            self.count('core_rejected')
+            self.get_logger().warn(f'position controller: {exc}', throttle_duration_sec=1.0)
+            return
+        self._pub.publish(wrench_to_msg(force, (0.0, 0.0, 0.0), ns, WORLD_FRAME, WrenchStamped))
+        self.count('published')
+
+
+def main(args=None):
+    """Run the position controller node."""
+    return run_single(PositionControllerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

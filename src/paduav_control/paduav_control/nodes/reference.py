@@ -1,0 +1,141 @@
+"""Reference node: the flat-output reference y_1,d = (p_d, theta_d, psi_d) on sim time.
+
+Publishes ``/paduav/reference`` (paduav_msgs/FlatReference) once per ``/clock`` tick, stamped with
+that tick, so that the lockstep controllers find a reference with the stamp of each state.
+
+Sources (parameter ``reference.source``):
+
+- ``scenario``: the ``reference:`` mapping of a scenario YAML (``reference.scenario``: a name in
+  ``config/scenarios`` / ``config`` or a path), sampled by
+  :func:`paduav_control.core.reference.from_config` (hold, case 1 pitch ramp, case 2 circle);
+- ``hold``: hover at ``reference.hold_position`` with ``reference.hold_pitch`` / ``hold_yaw``;
+- ``relay``: the newest message on ``/paduav/reference_in`` (a user's planner), re-stamped with
+  the clock tick; before the first one the hold reference is published.
+"""
+
+import os
+
+from rosgraph_msgs.msg import Clock as ClockMsg
+import yaml
+
+from paduav_control.core import reference as core_reference
+from paduav_control.core.params import convert_degrees, default_config_path, ParamsError
+from paduav_control.nodes.common import (
+    data_qos,
+    msg_to_reference,
+    PaduavNode,
+    ParamSpec,
+    reference_to_msg,
+    Rejected,
+    run_single,
+    stamp_to_ns,
+    TOPICS,
+)
+from paduav_msgs.msg import FlatReference as FlatReferenceMsg
+
+
+def find_scenario(name):
+    """Path of scenario ``name``: an existing path, or ``<config>/[scenarios/]<name>.yaml``."""
+    if os.path.isfile(name):
+        return name
+    base = os.path.dirname(default_config_path())
+    for cand in (os.path.join(base, 'scenarios', f'{name}.yaml'),
+                 os.path.join(base, f'{name}.yaml'),
+                 os.path.join(base, 'scenarios', name), os.path.join(base, name)):
+        if os.path.isfile(cand):
+            return cand
+    raise ParamsError(f'reference.scenario: no scenario {name!r} (looked in {base})')
+
+
+def load_scenario(name):
+    """Read a scenario YAML (plain mapping or ROS parameter file) as a dict in radians."""
+    path = find_scenario(name)
+    with open(path, 'r', encoding='utf-8') as stream:
+        doc = yaml.safe_load(stream) or {}
+    if isinstance(doc, dict) and len(doc) == 1:
+        body = next(iter(doc.values()))
+        if isinstance(body, dict) and 'ros__parameters' in body:
+            doc = body['ros__parameters']
+    if not isinstance(doc, dict):
+        raise ParamsError(f'{path}: expected a mapping')
+    doc = convert_degrees(doc)
+    return doc.get('scenario', doc) if isinstance(doc.get('scenario'), dict) else doc
+
+
+SPECS = [
+    ParamSpec('reference.source', 'scenario', 'where the reference comes from', '',
+              choices=('scenario', 'hold', 'relay')),
+    ParamSpec('reference.scenario', 'case1', 'scenario name or YAML path (source scenario)'),
+    ParamSpec('reference.hold_position', [0.0, 0.0, 1.0], 'hover position (source hold, and '
+              'relay before the first message)', 'm', -1e4, 1e4, length=3),
+    ParamSpec('reference.hold_pitch', 0.0, 'hover pitch theta_d', 'rad', -3.2, 3.2),
+    ParamSpec('reference.hold_yaw', 0.0, 'hover yaw psi_d', 'rad', -3.2, 3.2),
+]
+
+
+class ReferenceNode(PaduavNode):
+    """Publish the reference sampled at every ``/clock`` tick."""
+
+    def __init__(self, **kwargs):
+        super().__init__('reference', SPECS, **kwargs)
+        self._build()
+        self._relayed = None
+        qos = data_qos(self.p('nodes.qos_depth'))
+        self._pub = self.create_publisher(FlatReferenceMsg, TOPICS['reference'], qos)
+        self.create_subscription(ClockMsg, TOPICS['clock'], self._on_clock, qos)
+        self.create_subscription(FlatReferenceMsg, TOPICS['reference_in'], self._on_relay, qos)
+        self.watch_input('clock')
+        self.get_logger().info(f'reference source: {self.p("reference.source")}'
+                               + (f' ({self.p("reference.scenario")})'
+                                  if self.p('reference.source') == 'scenario' else ''))
+
+    def validate_parameters(self, values):
+        """Reject a scenario that cannot be loaded (named in the message)."""
+        name = values.get('reference.scenario')
+        if name is not None and self.has_parameter('reference.source') and \
+                values.get('reference.source', self.p('reference.source')) == 'scenario':
+            try:
+                core_reference.from_config(load_scenario(name).get('reference', {}))
+            except (ParamsError, ValueError, KeyError, OSError) as exc:
+                return f'reference.scenario: {exc}'
+        return None
+
+    def _build(self):
+        hold = core_reference.hold(self.p('reference.hold_position'),
+                                   self.p('reference.hold_pitch'), self.p('reference.hold_yaw'))
+        self._hold = hold
+        if self.p('reference.source') == 'scenario':
+            cfg = load_scenario(self.p('reference.scenario'))
+            self._trajectory = core_reference.from_config(cfg.get('reference', {}))
+        else:
+            self._trajectory = hold
+
+    def _on_relay(self, msg):
+        try:
+            _, ref = msg_to_reference(msg)
+        except Rejected as exc:
+            self.reject('reference_in', exc)
+            return
+        self.count('reference_in.received')
+        self._relayed = ref
+
+    def _on_clock(self, msg):
+        if self.take_reconfigure():
+            self._build()
+        ns = stamp_to_ns(msg.clock)
+        self.seen('clock')
+        if self.p('reference.source') == 'relay' and self._relayed is not None:
+            ref = self._relayed
+        else:
+            ref = self._trajectory.sample(ns / 1e9)
+        self._pub.publish(reference_to_msg(ref, ns, FlatReferenceMsg))
+        self.count('published')
+
+
+def main(args=None):
+    """Run the reference node."""
+    return run_single(ReferenceNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

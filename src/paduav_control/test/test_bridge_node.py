@@ -1,0 +1,160 @@
+"""The mavlink_bridge node as a real process, against two simulated autopilots on 127.0.0.1.
+
+Needs rclpy and the built paduav_msgs (``source install/setup.bash``); without them the test is
+reported as skipped with the reason.
+"""
+
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy', reason='rclpy not available: source install/setup.bash')
+paduav_msgs = pytest.importorskip('paduav_msgs.msg', reason='paduav_msgs not built')
+
+from paduav_control.bridge.testing.harness import wait_for  # noqa: E402
+from paduav_control.bridge.testing.sim_autopilot import SimAutopilot  # noqa: E402
+
+PKG_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..'))
+
+
+def _free_udp_port():
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(('127.0.0.1', 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def test_node_process_streams_arms_and_reports():
+    from diagnostic_msgs.msg import DiagnosticArray
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+    from std_srvs.srv import Trigger
+
+    from paduav_msgs.msg import BridgeStatus, SubplaneCommand
+
+    ports = [_free_udp_port(), _free_udp_port()]
+    env = dict(os.environ)
+    env['PYTHONPATH'] = PKG_ROOT + os.pathsep + env.get('PYTHONPATH', '')
+    env.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 90 + 5))
+    cmd = [sys.executable, '-m', 'paduav_control.nodes.mavlink_bridge', '--ros-args',
+           '-p', f'subplane1.url:=udpin:127.0.0.1:{ports[0]}',
+           '-p', f'subplane2.url:=udpin:127.0.0.1:{ports[1]}',
+           '-p', 'subplane1.thrust_calibration.type:=linear',
+           '-p', 'subplane1.thrust_calibration.thrust_max_n:=40.0',
+           '-p', 'subplane2.thrust_calibration.type:=linear',
+           '-p', 'subplane2.thrust_calibration.thrust_max_n:=40.0',
+           '-p', 'ack_timeout_s:=0.3']
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+    sims = []
+    rclpy.init(args=None, domain_id=int(env['ROS_DOMAIN_ID']))
+    node = rclpy.create_node('bridge_node_test')
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    try:
+        sims = [SimAutopilot(f'udpout:127.0.0.1:{p}', sysid=i + 1).start()
+                for i, p in enumerate(ports)]
+        sims[0].q = [math.cos(0.25), 0.0, math.sin(0.25), 0.0]   # NED pitch +0.5 rad
+        statuses, joints, diags = {}, [], []
+        node.create_subscription(BridgeStatus, '/paduav/subplane1/bridge_status',
+                                 lambda m: statuses.__setitem__(1, m), 10)
+        node.create_subscription(BridgeStatus, '/paduav/subplane2/bridge_status',
+                                 lambda m: statuses.__setitem__(2, m), 10)
+        node.create_subscription(JointState, '/paduav/bridge/joint_states', joints.append, 10)
+        node.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 10)
+        pubs = {i: node.create_publisher(SubplaneCommand, f'/paduav/subplane{i}/command', 10)
+                for i in (1, 2)}
+        odom_pub = node.create_publisher(Odometry, '/paduav/odom', 10)
+        arm = node.create_client(Trigger, '/mavlink_bridge/arm')
+
+        def spin(t):
+            end = time.monotonic() + t
+            while time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.01)
+
+        def publish_odom():
+            o = Odometry()
+            o.pose.pose.orientation.z = math.sin(math.pi / 4)   # body facing north, level
+            o.pose.pose.orientation.w = math.cos(math.pi / 4)
+            odom_pub.publish(o)
+
+        def publish_commands():
+            publish_odom()
+            for i in (1, 2):
+                m = SubplaneCommand()
+                m.header.frame_id = f'subplane{i}'
+                m.subplane = i
+                m.thrust = 10.0 * i
+                m.orientation_desired.w = 1.0
+                m.angular_velocity_desired.x = 0.1
+                pubs[i].publish(m)
+
+        end = time.monotonic() + 30.0
+        while time.monotonic() < end and not (
+                all(i in statuses and statuses[i].streaming for i in (1, 2))):
+            publish_commands()
+            spin(0.02)
+            assert proc.poll() is None, proc.stdout.read()
+        assert statuses[1].link_up and statuses[2].link_up
+        assert statuses[1].streaming and statuses[2].streaming
+        t0 = time.monotonic()
+        for _ in range(50):
+            publish_commands()
+            spin(0.02)
+        for i, sim in zip((1, 2), sims):
+            frames = sim.messages('SET_ATTITUDE_TARGET', t0)
+            assert frames, f'no setpoints at subplane {i}'
+            assert all(abs(m.thrust - 10.0 * i / 40.0) < 0.02 for m in frames), \
+                [m.thrust for m in frames[:5]]
+        assert arm.wait_for_service(timeout_sec=10.0)
+        future = arm.call_async(Trigger.Request())
+        while not future.done() and time.monotonic() - t0 < 30.0:
+            publish_commands()
+            spin(0.02)
+        assert future.result().success, future.result().message
+        assert sims[0].armed and sims[1].armed
+        spin(0.5)
+        assert wait_for(lambda: (publish_odom(), spin(0.05),
+                                 joints and math.isfinite(joints[-1].position[0]))[2], 10.0)
+        # Subplane 1 at FRD/NED pitch +0.5 rad (nose up), body level: nose up is a negative
+        # rotation about FLU +y (left), so beta1 = -0.5 rad.
+        assert abs(joints[-1].position[0] + 0.5) < 0.05, joints[-1].position
+        assert abs(joints[-1].position[1]) < 0.05, joints[-1].position
+        assert statuses[1].armed and statuses[1].mode == 'POSCTL'
+        # Commands stop: the node reports the safe action within a generous window.
+        assert wait_for(lambda: (spin(0.05), statuses[1].safe_action_active)[1], 10.0)
+        assert 'stale' in statuses[1].safe_reason
+        # A NaN command is rejected and counted, and switches subplane 1 to its safe action.
+        bad = SubplaneCommand()
+        bad.subplane = 1
+        bad.thrust = float('nan')
+        bad.orientation_desired.w = 1.0
+        pubs[1].publish(bad)
+        assert wait_for(lambda: (spin(0.05), statuses[1].commands_rejected >= 1)[1], 10.0)
+        assert statuses[1].safe_action_active
+        assert wait_for(lambda: (spin(0.05), len(diags) > 1)[1], 10.0)
+        keys = {kv.key for kv in diags[-1].status[0].values}
+        assert {'heartbeat_age_s', 'drops', 'rx.HEARTBEAT.rate_hz'} <= keys, keys
+        assert np.isfinite(float(next(kv.value for kv in diags[-1].status[0].values
+                                      if kv.key == 'heartbeat_age_s')))
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        proc.send_signal(signal.SIGINT)
+        try:
+            out, _ = proc.communicate(timeout=15.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, _ = proc.communicate()
+        for sim in sims:
+            sim.stop()
+    assert proc.returncode == 0, out

@@ -1,0 +1,235 @@
+"""Unit tests of the node glue (paduav_control.nodes.common): no ROS graph needed.
+
+Lockstep pairing, delays against the headless runner's delay lines, parameter validation
+messages, and message conversion (frames, NaN and size rejection).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+common = pytest.importorskip('paduav_control.nodes.common')
+if not common.HAVE_RCLPY:
+    pytest.skip('rclpy is not importable (source the workspace)', allow_module_level=True)
+
+from geometry_msgs.msg import WrenchStamped  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+from paduav_control.core import so3  # noqa: E402
+from paduav_control.core.types import BodyState  # noqa: E402
+
+
+# ----------------------------------------------------------------------------- lockstep
+def test_synchronizer_fires_once_per_stamp_when_all_inputs_arrived():
+    fired = []
+    sync = common.StampSynchronizer(('a', 'b'), lambda ns, v: fired.append((ns, dict(v))))
+    assert sync.add('a', 10, 1) and not fired
+    assert sync.add('b', 20, 2) and not fired      # another stamp: still waiting
+    assert sync.add('b', 10, 3)
+    assert fired == [(10, {'a': 1, 'b': 3})]
+    assert sync.pending == 1                      # stamp 20 still open
+    assert not sync.add('a', 10, 4)               # duplicate of a fired stamp: refused
+    assert not sync.add('a', 5, 4)                # older: refused
+    sync.add('a', 20, 5)
+    assert fired[-1] == (20, {'b': 2, 'a': 5})
+    with pytest.raises(KeyError):
+        sync.add('c', 30, 0)
+
+
+def test_synchronizer_drops_oldest_incomplete_stamps():
+    sync = common.StampSynchronizer(('a', 'b'), lambda ns, v: None, max_pending=3)
+    for ns in range(10):
+        sync.add('a', ns, ns)
+    assert sync.pending <= 4 and sync.dropped >= 6
+
+
+def test_delayed_signal_matches_the_headless_priming():
+    # GIVEN the plant's priming sample at -100 s and samples every 5 ms from 0
+    from paduav_sim.world import FeedbackDelays
+    delay = 0.02
+    sig = common.DelayedSignal(delay)
+    streams = ('position', 'velocity', 'attitude', 'angular_velocity', 'joint_angle',
+               'joint_rate')
+    lines = FeedbackDelays(dict.fromkeys(streams, delay))
+    prime = BodyState(p=np.array([9.0, 0, 0]), t=0.0)
+    sig.push(common.sec_to_ns(-100.0), prime.p)
+    lines.prime(prime)
+    for k in range(20):
+        t = k * 0.005
+        sample = BodyState(p=np.array([float(k), 0, 0]), t=t)
+        sig.push(common.sec_to_ns(t), sample.p)
+        lines.push(sample)
+        # THEN the delayed value is the same as the runner's at every step
+        value = sig.get(common.sec_to_ns(t))[1][0]
+        assert value == lines.get(t).p[0]
+        # the prime until 0.02 s, then the sample of t - 0.02 s
+        assert value == (9.0 if k < 4 else k - 4)
+
+
+def test_delayed_signal_holds_the_first_sample_without_priming():
+    sig = common.DelayedSignal(0.01)
+    assert sig.get(0) is None
+    sig.push(0, 'first')
+    sig.push(5_000_000, 'second')
+    assert sig.get(5_000_000)[1] == 'first'
+    sig.push(10_000_000, 'third')
+    assert sig.get(10_000_000)[1] == 'first'
+    assert sig.get(15_000_000)[1] == 'second'
+
+
+def test_stamp_round_trip_including_negative_times():
+    for t in (0.0, 0.005, 12.345, -100.0, -0.25):
+        ns = common.sec_to_ns(t)
+        assert common.stamp_to_ns(common.ns_to_stamp(ns)) == ns
+    assert common.ns_to_stamp(common.sec_to_ns(-0.25)).nanosec == 750_000_000
+
+
+# ----------------------------------------------------------------------------- parameters
+def test_param_spec_messages_name_the_parameter():
+    spec = common.ParamSpec('gains.k_p', 1.2, 'position gain', '1/s^2', 0.0, 100.0,
+                            low_open=True)
+    assert spec.check(1.5) is None
+    for bad in (0.0, -1.0, math.nan, math.inf, 101.0, 'x', True):
+        err = spec.check(bad)
+        assert err and err.startswith('gains.k_p:'), (bad, err)
+    arr = common.ParamSpec('vehicle.inertia_body', [1.0, 1.0, 1.0], 'J', 'kg m^2', 0.0,
+                           low_open=True, length=3)
+    assert arr.check([0.1, 0.2, 0.3]) is None
+    assert 'expected 3 values' in arr.check([0.1, 0.2])
+    assert 'must be >' in arr.check([0.1, -0.2, 0.3])
+    choice = common.ParamSpec('nodes.controller', 'singularity_free', 'allocation',
+                              choices=('singularity_free', 'baseline'))
+    assert 'nodes.controller' in choice.check('other')
+
+
+def test_param_spec_descriptor_has_unit_and_range():
+    spec = common.ParamSpec('delays.position', 0.02, 'delay', 's', 0.0, 10.0, read_only=True)
+    desc = spec.descriptor()
+    assert desc.description.endswith('[s]') and desc.read_only
+    assert desc.floating_point_range[0].from_value == 0.0
+    assert desc.floating_point_range[0].to_value == 10.0
+    assert '>= 0.0' in desc.additional_constraints
+
+
+def test_gain_specs_cover_every_core_gain_with_its_default():
+    from dataclasses import fields
+
+    from paduav_control.core.params import Gains
+    specs = {s.name: s for s in common.gain_specs()}
+    for f in fields(Gains):
+        assert specs[f'gains.{f.name}'].default == float(getattr(Gains(), f.name))
+
+
+def test_tree_from_values_builds_core_params():
+    from paduav_control.core.params import params_from_tree
+    tree = common.tree_from_values({'vehicle.mass_body': 2.0, 'gains.k_p': 3.0,
+                                    'vehicle.inertia_body': (0.1, 0.2, 0.3)})
+    params = params_from_tree(tree)
+    assert params.vehicle.mass_body == 2.0 and params.gains.k_p == 3.0
+
+
+# ----------------------------------------------------------------------------- conversions
+def _state():
+    R = so3.euler_zyx_to_matrix(0.1, 1.2, -0.4)
+    return BodyState(p=np.array([1.0, -2.0, 3.0]), v=np.array([0.3, -0.1, 0.2]),
+                     q=so3.matrix_to_quat(R), omega=np.array([0.5, -0.2, 0.1]))
+
+
+def test_odometry_twist_is_body_frame_and_converted_back_to_world():
+    state = _state()
+    msg = common.state_to_odom(state, 123, Odometry)
+    assert msg.header.frame_id == 'world' and msg.child_frame_id == 'base_link'
+    R = so3.quat_to_matrix(state.q)
+    v_body = np.array([msg.twist.twist.linear.x, msg.twist.twist.linear.y,
+                       msg.twist.twist.linear.z])
+    np.testing.assert_allclose(v_body, R.T @ state.v, atol=1e-15)   # REP-105
+    ns, back = common.odom_to_state(msg)
+    assert ns == 123
+    np.testing.assert_allclose(back.v, state.v, atol=1e-14)
+    np.testing.assert_allclose(back.q, state.q, atol=1e-15)
+    np.testing.assert_allclose(back.omega, state.omega, atol=0)
+
+
+@pytest.mark.parametrize('field,value', [('position.x', math.nan), ('orientation.w', math.inf),
+                                         ('orientation.w', 0.0)])
+def test_odometry_with_nan_or_bad_quaternion_is_rejected(field, value):
+    msg = common.state_to_odom(_state(), 1, Odometry)
+    msg.pose.pose.orientation.x = msg.pose.pose.orientation.y = 0.0
+    msg.pose.pose.orientation.z = 0.0
+    msg.pose.pose.orientation.w = 1.0
+    part, attr = field.split('.')
+    setattr(getattr(msg.pose.pose, part), attr, value)
+    with pytest.raises(common.Rejected) as info:
+        common.odom_to_state(msg)
+    assert info.value.kind in ('nonfinite', 'value')
+
+
+def test_joint_states_by_name_any_order_and_wrong_sizes_rejected():
+    msg = JointState(name=['other', 'beta2', 'beta1'], position=[9.0, 0.2, 0.1],
+                     velocity=[9.0, -0.2, -0.1])
+    _, beta, beta_dot = common.joint_state_to_arrays(msg)
+    np.testing.assert_array_equal(beta, [0.1, 0.2])
+    np.testing.assert_array_equal(beta_dot, [-0.1, -0.2])
+    for bad, kind in ((JointState(position=[0.1], velocity=[0.0]), 'size'),
+                      (JointState(position=[0.1, 0.2], velocity=[]), 'size'),
+                      (JointState(name=['beta1', 'beta2'], position=[0.1], velocity=[0, 0]),
+                       'size'),
+                      (JointState(name=['a', 'b'], position=[0.1, 0.2], velocity=[0, 0]),
+                       'name'),
+                      (JointState(position=[0.1, math.nan], velocity=[0.0, 0.0]),
+                       'nonfinite')):
+        with pytest.raises(common.Rejected) as info:
+            common.joint_state_to_arrays(bad)
+        assert info.value.kind == kind
+
+
+def test_command_and_setpoint_round_trips():
+    from paduav_control.core.types import AttitudeSetpoint, FlatReference, SubplaneCommand
+    from paduav_msgs.msg import (
+        AttitudeSetpoint as SpMsg,
+        FlatReference as RefMsg,
+        SubplaneCommand as CmdMsg,
+    )
+    cmd = SubplaneCommand(subplane=2, thrust=12.5, torque=np.array([0.1, -0.2, 0.03]),
+                          beta_d=-1.2, beta_dot_d=0.4, saturated=True)
+    ns, back = common.msg_to_command(common.command_to_msg(cmd, 77, CmdMsg), 2)
+    assert ns == 77 and back.thrust == 12.5 and back.saturated and back.beta_d == -1.2
+    np.testing.assert_array_equal(back.torque, cmd.torque)
+    with pytest.raises(common.Rejected):
+        common.msg_to_command(common.command_to_msg(cmd, 77, CmdMsg), 1)   # wrong subplane
+    cmd.thrust = -1.0
+    with pytest.raises(common.Rejected):
+        common.msg_to_command(common.command_to_msg(cmd, 77, CmdMsg))
+    sp = AttitudeSetpoint(q_d=so3.matrix_to_quat(so3.Ry(1.0)), omega_d=np.array([0, 1.0, 0]),
+                          force_body=np.array([-3.0, 0.0, 20.0]))
+    _, sp2 = common.msg_to_setpoint(common.setpoint_to_msg(sp, 5, SpMsg))
+    np.testing.assert_array_equal(sp2.force_body, sp.force_body)
+    ref = FlatReference(p=np.array([1.0, 2, 3]), theta=0.5, psi_dot=0.1, j=np.ones(3))
+    _, ref2 = common.msg_to_reference(common.reference_to_msg(ref, 9, RefMsg))
+    assert ref2.theta == 0.5 and ref2.psi_dot == 0.1 and ref2.t == 9e-9
+    np.testing.assert_array_equal(ref2.j, np.ones(3))
+
+
+def test_wrench_with_inf_is_rejected():
+    msg = common.wrench_to_msg([1.0, 2.0, 3.0], [0.0, 0.0, 0.0], 3, 'world', WrenchStamped)
+    assert common.msg_to_wrench(msg)[0] == 3
+    msg.wrench.force.z = math.inf
+    with pytest.raises(common.Rejected):
+        common.msg_to_wrench(msg)
+
+
+def test_executor_argument_and_help_detection():
+    assert common.split_executor_arg(['x', '--executor', 'events', '--ros-args']) == \
+        ('events', ['x', '--ros-args'])
+    assert common.split_executor_arg(['x', '--executor=single']) == ('single', ['x'])
+    assert common.wants_help(['--help']) and not common.wants_help(['--ros-args', '--help'])
+    with pytest.raises(ValueError):
+        common.make_executor('threads')
+
+
+def test_clip_symmetric():
+    assert common.clip_symmetric(3.0, 2.0) == (2.0, True)
+    assert common.clip_symmetric(-3.0, 2.0) == (-2.0, True)
+    assert common.clip_symmetric(1.0, 2.0) == (1.0, False)

@@ -1,0 +1,45 @@
+"""Case 1 and case 2 through the node stack (separate processes, lockstep) vs the headless runner.
+
+Each node runs in its own process (``stack`` runner, SingleThreadedExecutor). For the same seed
+the lockstep stack must reproduce the headless ``scenario`` run row by row (same noise draws,
+same delays, same control chain), and so satisfy the same bounds.
+"""
+
+import pytest
+from stack_support import (
+    AGREEMENT_TOL,
+    assert_case_bounds,
+    headless,
+    max_difference,
+    read_outputs,
+    require_ros,
+    run_stack,
+)
+
+DURATION = 12.0  # s of sim time: the pitch ramp (2-10 s) and 2 s of the vertical hold
+
+
+@pytest.mark.parametrize('scenario,seed', [('case1', 3), ('case2', 5)])
+def test_case_lockstep_matches_headless(tmp_path, scenario, seed):
+    require_ros()
+    out = tmp_path / 'stack'
+    code, text = run_stack('--scenario', scenario, '--duration', DURATION, '--seed', seed,
+                           '--out', out, '--no-plots')
+    assert code == 0, text[-4000:]
+    summary, table = read_outputs(out)
+    ref_summary, ref_table = headless(scenario, DURATION, seed)
+
+    # GIVEN the same seed, WHEN both runners run, THEN every step agrees.
+    assert summary['control_steps'] == ref_summary['control_steps'] == int(DURATION * 200)
+    worst, column = max_difference(table, ref_table)
+    assert worst < AGREEMENT_TOL, f'{column} differs by {worst}'
+    worst_p, column = max_difference(table, ref_table, ('px', 'py', 'pz'))
+    assert worst_p < 1e-5, f'{column} differs by {worst_p} m'
+    # every step used fresh commands: no timeout, no late or rejected message
+    counters = summary['stack_counters']
+    assert counters['command_timeouts'] == 0 and counters['commands_late'] == 0
+    assert summary['controller_invalid_steps'] == 0
+    assert_case_bounds(summary, scenario)
+    assert_case_bounds(ref_summary, scenario)
+    for key in ('max_position_error', 'final_x_axis_error_deg', 'max_thrust'):
+        assert summary[key] == pytest.approx(ref_summary[key], abs=1e-6)

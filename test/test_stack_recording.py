@@ -1,0 +1,49 @@
+"""A run recorded to a rosbag2 bag (rosbags library) gives back the same scenario outputs.
+
+The bag is a standard rosbag2 bag (metadata.yaml, MCAP or sqlite3 storage, message
+definitions), readable by ``ros2 bag`` on a ROS installation; here it is read back with
+``rosbags`` and turned into trajectory.csv, summary.json and the plots.
+"""
+
+import os
+
+import numpy as np
+import pytest
+from stack_support import read_outputs, require_ros, run_stack
+import yaml
+
+
+@pytest.mark.parametrize('storage,layout', [('mcap', 'processes'), ('sqlite3', 'composed')])
+def test_recorded_bag_reproduces_the_outputs(tmp_path, storage, layout):
+    require_ros()
+    pytest.importorskip('rosbags')
+    from rosbags.rosbag2 import Reader
+
+    from paduav_control.nodes.recording import outputs_from_bag
+    out, bag = tmp_path / 'run', tmp_path / 'bag'
+    extra = ['--composed'] if layout == 'composed' else []
+    code, text = run_stack('--scenario', 'case2', '--duration', 3.0, '--seed', 4, '--out', out,
+                           '--no-plots', '--record', bag, '--bag-storage', storage, *extra)
+    assert code == 0, text[-4000:]
+    assert os.path.isfile(bag / 'metadata.yaml')
+    with open(bag / 'metadata.yaml', 'r', encoding='utf-8') as stream:
+        info = yaml.safe_load(stream)['rosbag2_bagfile_information']
+    assert info['storage_identifier'] == storage
+    with Reader(bag) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    steps = 600
+    assert counts['/paduav/subplane1/command'] == steps
+    assert counts['/paduav/sim/ground_truth/odom'] == steps
+    assert counts['/paduav/odom'] == steps + 1  # and the priming sample
+    # WHEN the outputs are made from the bag, THEN they equal the plant's own
+    from_bag = tmp_path / 'from_bag'
+    summary = outputs_from_bag(bag, from_bag, scenario='case2', plots=True)
+    assert summary['control_steps'] == steps
+    _, plant_table = read_outputs(out)
+    _, bag_table = read_outputs(from_bag)
+    for column in plant_table:
+        if column == 'valid':
+            continue
+        np.testing.assert_allclose(bag_table[column], plant_table[column], rtol=0, atol=1e-12,
+                                   err_msg=column)
+    assert any(name.endswith('.png') for name in os.listdir(from_bag))
