@@ -2,9 +2,10 @@
 
 Dependency rule, per ament_python package: every module that the package's Python files import
 from outside the standard library and the package itself is declared in its ``package.xml``
-(``depend``/``exec_depend`` for ``<pkg>/<pkg>/**``, also ``test_depend`` for ``<pkg>/test/**``),
-and every declared dependency is imported somewhere (exec deps by the package code, test deps
-by the tests). Imports are read with :mod:`ast` (also those inside functions and ``try``).
+(``depend``/``exec_depend`` for ``<pkg>/<pkg>/**`` and ``<pkg>/launch/``, also
+``test_depend`` for ``<pkg>/test/**``), and every declared dependency is imported somewhere
+(exec deps by the package code, test deps by the tests). Imports are read with :mod:`ast`
+(also those inside functions and ``try``).
 
 Import names map to rosdep keys through :data:`KEY_MODULES` (e.g. ``yaml`` ->
 ``python3-yaml``); a module not listed there is its own key (ROS packages: ``rclpy``,
@@ -42,6 +43,11 @@ MODULE_KEY = {m: key for key, modules in KEY_MODULES.items() for m in modules}
 # Declared dependencies that are used without a Python import (run as a program, loaded as
 # data...). package name -> {key: reason}.
 NOT_IMPORTED = {}
+
+# Imports allowed without a declaration, each with its reason (e.g. an optional, lazy import of
+# a workspace package that depends on this one, which cannot be declared without a cycle).
+# package name -> {module: reason}. Keep it empty where possible.
+UNDECLARED_OK = {}
 
 DEP_TAGS_RUN = ('depend', 'exec_depend')
 DEP_TAGS_TEST = ('test_depend',)
@@ -81,6 +87,15 @@ def python_files(top):
         dirs[:] = sorted(d for d in dirs if d not in ('__pycache__',) and not d.startswith('.'))
         out.extend(os.path.join(root, f) for f in sorted(files) if f.endswith('.py'))
     return out
+
+
+def run_files(pkg_dir, name):
+    """Python files whose imports are run dependencies: the package and its launch files."""
+    files = python_files(os.path.join(pkg_dir, name))
+    launch = os.path.join(pkg_dir, 'launch')
+    if os.path.isdir(launch):
+        files += python_files(launch)
+    return files
 
 
 def imports_of(paths):
@@ -182,9 +197,12 @@ def check_dependencies(name, run_imports, test_imports, deps, local=(), not_impo
 @pytest.mark.parametrize('name', python_packages())
 def test_dependencies_match_imports(name):
     pkg = os.path.join(SRC, name)
-    run_imports = imports_of(python_files(os.path.join(pkg, name)))
+    run_imports = imports_of(run_files(pkg, name))
     test_dir = os.path.join(pkg, 'test')
     test_imports = imports_of(python_files(test_dir)) if os.path.isdir(test_dir) else {}
+    allowed = UNDECLARED_OK.get(name, {})
+    run_imports = {m: f for m, f in run_imports.items() if m not in allowed}
+    test_imports = {m: f for m, f in test_imports.items() if m not in allowed}
     problems = check_dependencies(
         name, run_imports, test_imports, declared(os.path.join(pkg, 'package.xml')),
         local=local_modules(test_dir), not_imported=NOT_IMPORTED.get(name),
@@ -302,7 +320,8 @@ def expected_dependencies(name):
     pkg = os.path.join(SRC, name)
     test_dir = os.path.join(pkg, 'test')
     skip = set(sys.stdlib_module_names) | {name, '__future__'} | local_modules(test_dir)
-    run = {key_of(m) for m in imports_of(python_files(os.path.join(pkg, name))) if m not in skip}
+    skip |= set(UNDECLARED_OK.get(name, {}))
+    run = {key_of(m) for m in imports_of(run_files(pkg, name)) if m not in skip}
     run -= dependents_of(name)
     test = set()
     if os.path.isdir(test_dir):

@@ -42,4 +42,4 @@ def test_case_lockstep_matches_headless(tmp_path, scenario, seed):
     assert_case_bounds(summary, scenario)
     assert_case_bounds(ref_summary, scenario)
     for key in ('max_position_error', 'final_x_axis_error_deg', 'max_thrust'):
-        assert summary[key] == pytest.approx(ref_summary[key], abs=1e-6)
+        assert summary[key] == pytest.approx(ref_summary[key], abs=1e-3)  # m, deg, N

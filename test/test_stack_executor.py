@@ -31,3 +31,22 @@ def test_events_executor_lockstep_matches_headless(tmp_path, layout):
     worst, column = max_difference(table, ref_table)
     assert worst < AGREEMENT_TOL, f'{column} differs by {worst}'
     assert summary['stack_counters']['command_timeouts'] == 0
+
+
+def test_realtime_mode_runs_paced_by_the_wall_clock(tmp_path):
+    """Realtime mode (hardware-in-the-loop pacing) runs and reports stale commands if any.
+
+    Only sim-time outcomes are asserted: the run completes its steps and a hover stays near
+    its set point whatever the pacing (stale commands are held, counted, never NaN).
+    """
+    require_ros()
+    out = tmp_path / 'rt'
+    code, text = run_stack('--scenario', 'hover', '--duration', 3.0, '--mode', 'realtime',
+                           '--composed', '--executor', 'events', '--out', out, '--no-plots')
+    assert code == 0, text[-4000:]
+    summary, table = read_outputs(out)
+    assert summary['mode'] == 'realtime' and summary['control_steps'] == 600
+    assert summary['max_position_error'] < 1.0
+    counters = summary['stack_counters']
+    assert counters['stale_commands'] == counters.get('command1.stale', 0) + \
+        counters.get('command2.stale', 0)

@@ -1,5 +1,6 @@
 """ament_python build of paduav_control (control core, ROS 2 nodes, MAVLink bridge)."""
 
+import glob
 import os
 
 from setuptools import find_packages, setup
@@ -23,6 +24,12 @@ def config_data_files():
     return entries
 
 
+def launch_data_files():
+    """Install ``launch/*.launch.py`` into ``share/<pkg>/launch`` (for ``ros2 launch``)."""
+    files = sorted(glob.glob(os.path.join('launch', '*.launch.py')))
+    return [(os.path.join('share', package_name, 'launch'), files)] if files else []
+
+
 setup(
     name=package_name,
     version='0.1.0',
@@ -30,7 +37,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-    ] + config_data_files(),
+    ] + config_data_files() + launch_data_files(),
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='PADUAV maintainers',

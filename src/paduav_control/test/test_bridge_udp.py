@@ -173,6 +173,10 @@ def test_level_hover_safe_action(loop):
         assert math.isclose(r.as_euler('ZYX', degrees=True)[0], 40.0, abs_tol=1e-3)
         assert math.isclose(m.thrust, 0.3, abs_tol=1e-6)
     assert not sims[1].messages('SET_ATTITUDE_TARGET', t0)               # stop_streaming
+    # Without a fresh attitude the heading is unknown: level hover is not sent then.
+    sims[0].attitude_enabled = False
+    assert wait_for(lambda: 'no fresh ATTITUDE' in br.status(1).safe_reason, 5.0)
+    assert not br.status(1).streaming
 
 
 def test_arming_is_both_or_neither(loop):
@@ -367,3 +371,23 @@ def test_signing(tmp_path):
         assert not lb.sims[1].messages('SET_ATTITUDE_TARGET')
     finally:
         lb.close()
+
+
+@pytest.mark.parametrize('loop', [{'tree': {'subplane2': {'autopilot': 'ardupilot'}},
+                                   'sims': [{}, {'com_of_loss_t': 3.0}]}], indirect=True)
+def test_mixed_px4_and_ardupilot_modes(loop):
+    """Mode numbers follow each subplane's autopilot type: PX4 main mode 6, ArduCopter 20."""
+    br, sims = loop.bridge, loop.sims
+    assert br.status(2).mode == 'STABILIZE'
+    feeder = Feeder(br, _cmd)
+    try:
+        assert wait_for(lambda: br.status(1).streaming and br.status(2).streaming)
+        time.sleep(1.1)
+        ok, msg = br.set_offboard()
+        assert ok, msg
+        assert sims[0].custom_mode == 6 << 16 and sims[1].custom_mode == 20
+        assert br.status(2).mode == 'GUIDED_NOGPS' and br.status(1).mode == 'OFFBOARD'
+        setmode = [c for c in sims[1].commands if c[1] == 176][-1]
+        assert setmode[2][:2] == (1.0, 20.0)
+    finally:
+        feeder.stop()

@@ -5,6 +5,7 @@ import math
 import os
 import timeit
 
+from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
 
@@ -174,3 +175,26 @@ def test_timing_full_step():
     print(f'PaduavController.update: {us:.1f} us')
     # sanity bound only: the machine is shared (load varies); target 50 us (issue 7)
     assert us < 1000.0
+
+
+@settings(max_examples=300, deadline=None, database=None)
+@given(q=st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(
+           lambda v: sum(c * c for c in v) > 1e-3),
+       p=st.lists(st.floats(-50, 50), min_size=3, max_size=3),
+       w=st.lists(st.floats(-20, 20), min_size=3, max_size=3),
+       beta=st.lists(st.floats(-10, 10), min_size=2, max_size=2),
+       theta=st.one_of(st.floats(-4, 4), st.floats(math.pi / 2 - 1e-6, math.pi / 2 + 1e-6)),
+       psi=st.floats(-4, 4))
+def test_random_states_give_finite_bounded_commands(q, p, w, beta, theta, psi):
+    c = make()
+    s = BodyState(p=np.array(p), q=np.array(q), omega=np.array(w), beta=np.array(beta))
+    for _ in range(3):
+        out = c.update(s, FlatReference(theta=theta, psi=psi), 0.005)
+        for cmd in out.commands:
+            assert 0.0 <= cmd.thrust <= c.thrust_max
+            assert np.all(np.abs(cmd.torque) <= np.array(c.torque_max) + 1e-12)
+            assert np.all(np.isfinite(cmd.q_d)) and np.all(np.isfinite(cmd.omega_d))
+            assert math.isfinite(cmd.beta_d) and math.isfinite(cmd.beta_dot_d)
+        R = so3.quat_to_matrix(out.setpoint.q_d)
+        assert np.allclose(R @ out.setpoint.force_body, out.force_nograv, atol=1e-8 * (
+            1 + np.linalg.norm(out.force_nograv)))

@@ -111,7 +111,7 @@ def test_quaternion_round_trip_sign_and_scipy():
         assert np.allclose(so3.quat_to_matrix(q), R, atol=1e-12)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300, deadline=None, database=None)
 @given(st.floats(-math.pi, math.pi), st.floats(-math.pi / 2, math.pi / 2),
        st.floats(-math.pi, math.pi))
 def test_euler_zyx_round_trip(phi, theta, psi):
@@ -130,3 +130,13 @@ def test_geodesic_error_and_wrap():
         assert -math.pi <= w < math.pi
         assert math.cos(w) == pytest.approx(math.cos(a))
         assert math.sin(w) == pytest.approx(math.sin(a), abs=1e-12)
+
+
+def test_euler_gimbal_lock_round_trip():
+    for psi in (-2.0, 0.0, 1.0):
+        for phi in (-0.5, 0.0, 0.7):
+            for theta in (math.pi / 2, -math.pi / 2):
+                R = so3.euler_zyx_to_matrix(phi, theta, psi)
+                phi2, theta2, psi2 = so3.matrix_to_euler_zyx(R)
+                assert theta2 == pytest.approx(theta)
+                assert np.allclose(so3.euler_zyx_to_matrix(phi2, theta2, psi2), R, atol=1e-9)

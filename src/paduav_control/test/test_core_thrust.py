@@ -72,7 +72,7 @@ def test_round_trip_random_wrenches_vectorised(method):
     assert checked > 0.9 * n
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300, deadline=None, database=None)
 @given(F=st.floats(-50, 50), a=st.floats(-30, 30), b=st.floats(-30, 30),
        p1=st.floats(-4, 4), p2=st.floats(-4, 4))
 def test_min_dbeta_is_a_minimum_on_a_grid(F, a, b, p1, p2):

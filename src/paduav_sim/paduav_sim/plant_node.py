@@ -132,8 +132,8 @@ PLANT_SPECS = [
               'timeouts in a row (0: never)', '', 0, 1000000),
     ParamSpec('nodes.plant.max_command_age', 0.05, 'realtime: a command older than this (sim '
               'time) is stale', 's', 0.0, 10.0, low_open=True),
-    ParamSpec('nodes.plant.wait_for_graph', True, 'lockstep: start only when every node of '
-              'the stack is connected', read_only=True),
+    ParamSpec('nodes.plant.wait_for_graph', True, 'start only when every node of the stack '
+              'is connected', read_only=True),
     ParamSpec('nodes.plant.startup_timeout', 60.0, 'wall time to wait for the graph before '
               'starting anyway (reported)', 's', 0.0, 3600.0, read_only=True),
     ParamSpec('nodes.plant.startup_settle', 0.5, 'wall time between the graph being complete '
@@ -228,7 +228,8 @@ class PlantNode(PaduavNode):
         self.current_ns = None
         self.waiting = False
         self.fresh = {1: None, 2: None}     # commands stamped current_ns
-        self.last_valid = {1: None, 2: None}
+        self.last_valid = {1: None, 2: None}  # newest valid command received
+        self._applied = (SubplaneCommand(subplane=1), SubplaneCommand(subplane=2))
         self.latest = {1: None, 2: None}   # realtime: newest command per subplane
         self.consecutive_timeouts = 0
         self.records = []
@@ -248,15 +249,9 @@ class PlantNode(PaduavNode):
         self.world.reset(headless.initial_state(self.scn))
         self._prime = self.world.sense()
         clock = steady_clock()
+        self._start_timer = self.create_timer(0.05, self._try_start, clock=clock)
         if self.mode == 'lockstep':
-            self._start_timer = self.create_timer(0.05, self._try_start, clock=clock)
             self._watchdog = self.create_timer(0.02, self._check_timeout, clock=clock)
-        else:
-            self._start_timer = None
-            self._publish_prime()
-            self._publish_step()
-            self.wall_start = time.monotonic()
-            self._rt_timer = self.create_timer(self.dt, self._realtime_tick, clock=clock)
         self.get_logger().info(
             f'{self.mode} plant: scenario {self.scn.get("name")}, seed {self.seed}, '
             f'{"ideal, " if self.ideal else ""}{self.duration:g} s at '
@@ -290,10 +285,13 @@ class PlantNode(PaduavNode):
             return
         self._start_timer.cancel()
         self.set_status(0, 'running')
-        self.get_logger().info('graph complete: starting the lockstep run')
+        self.get_logger().info(f'graph complete: starting the {self.mode} run')
         self.wall_start = time.monotonic()
         self._publish_prime()
         self._publish_step()
+        if self.mode == 'realtime':
+            self._rt_timer = self.create_timer(self.dt, self._realtime_tick,
+                                               clock=steady_clock())
 
     # ---------------------------------------------------------------- publishing
     def _publish_sample(self, sample, ns):
@@ -331,6 +329,7 @@ class PlantNode(PaduavNode):
             return
         self.seen(f'command{i}')
         self.latest[i] = (ns, cmd)
+        self.last_valid[i] = cmd
         if self.mode != 'lockstep':
             return
         if not self.waiting or ns != self.current_ns:
@@ -378,6 +377,7 @@ class PlantNode(PaduavNode):
 
     # ---------------------------------------------------------------- stepping
     def _safe(self, i):
+        """Command used when none is fresh: the last valid one received, or zero."""
         if self.p('nodes.plant.timeout_action') == 'hold_last' and \
                 self.last_valid[i] is not None:
             return self.last_valid[i]
@@ -432,13 +432,12 @@ class PlantNode(PaduavNode):
         self.waiting = False
         ns = self.current_ns
         if self.world.apply(cmd1, cmd2):
-            self.last_valid = {1: cmd1, 2: cmd2}
             self.count('commands_applied')
             applied = (cmd1, cmd2)
-        else:
+        else:  # never expected: the commands were validated on receipt
             self.count('commands_rejected_by_plant')
-            applied = (self.last_valid[1] or SubplaneCommand(subplane=1),
-                       self.last_valid[2] or SubplaneCommand(subplane=2))
+            applied = self._applied
+        self._applied = applied
         truth = self.world.true_state()
         T1, T2, tau1, tau2 = self.world.commanded  # validated and clipped, as the runner logs
         self.records.append((self.world.t, ns, truth, applied,

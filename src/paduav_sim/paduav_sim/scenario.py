@@ -3,7 +3,8 @@
 Usage::
 
     scenario --scenario case1 --controller singularity_free [--duration S] [--seed N]
-             [--ideal] [--config PATH] [--scenario-dir DIR] [--no-plots] --out DIR
+             [--ideal] [--config PATH] [--scenario-dir DIR] [--no-plots]
+             [--fail-on-divergence] --out DIR
 
 ``--scenario`` is a name looked up in ``config/scenarios/NAME.yaml`` (or a path to a YAML file).
 Each control step (``sim.control_rate_hz``, default 200 Hz) at time t:
@@ -31,6 +32,7 @@ import time
 import numpy as np
 
 from paduav_control.core import reference as refgen, so3
+from paduav_control.core.errors import InvalidInput, NumericalError
 from paduav_control.core.params import convert_degrees, default_config_path, load_params
 from paduav_control.core.types import BodyState
 
@@ -148,7 +150,8 @@ def run(scn, controller='singularity_free', params=None, duration=None, seed=0, 
             out = ctrl.update(meas, ref, dt)
             cmds = tuple(out.commands)
             valid = bool(getattr(out, 'valid', True))
-        except (ValueError, FloatingPointError, ZeroDivisionError):
+        except (InvalidInput, NumericalError, FloatingPointError, ZeroDivisionError):
+            # keep the last command (as the nodes do) and count it
             errors += 1
             out, cmds, valid = None, last_cmds, False
         if not valid:
@@ -272,7 +275,11 @@ def _json_default(x):
 
 
 def main(argv=None):
-    """Entry point of the ``scenario`` executable; returns the exit code (1 if diverged)."""
+    """Entry point of the ``scenario`` executable.
+
+    Returns 0 when the run completed (a divergence is a result, recorded in summary.json), or
+    1 for a diverged run with ``--fail-on-divergence``.
+    """
     parser = argparse.ArgumentParser(description='Run a PADUAV scenario headless.')
     parser.add_argument('--scenario', required=True, help='name in config/scenarios or a path')
     parser.add_argument('--controller', default='singularity_free',
@@ -284,6 +291,8 @@ def main(argv=None):
     parser.add_argument('--config', default=None, help='paduav.yaml (default: located)')
     parser.add_argument('--scenario-dir', default=None)
     parser.add_argument('--no-plots', action='store_true')
+    parser.add_argument('--fail-on-divergence', action='store_true',
+                        help='exit with status 1 when the run diverged')
     parser.add_argument('--out', required=True, help='output directory')
     args = parser.parse_args(argv)
     params = load_params(args.config)
@@ -294,7 +303,7 @@ def main(argv=None):
             'rms_position_error', 'max_position_error', 'final_x_axis_error_deg',
             'final_attitude_error_deg', 'max_thrust', 'real_time_factor')
     print(json.dumps({k: summary.get(k) for k in keys}, default=_json_default))
-    return 1 if summary.get('diverged') else 0
+    return 1 if (args.fail_on_divergence and summary.get('diverged')) else 0
 
 
 if __name__ == '__main__':

@@ -57,7 +57,7 @@ DISTURBANCE_DEFAULTS = {
 
 def quat_from_matrix(R):
     """Quaternion (x, y, z, w), w >= 0, of a rotation given as 9 floats row-major or (3, 3)."""
-    r = np.asarray(R, dtype=float).reshape(9)
+    r = R if isinstance(R, list) else [float(x) for x in np.asarray(R, dtype=float).reshape(9)]
     m00, m01, m02, m10, m11, m12, m20, m21, m22 = r
     tr = m00 + m11 + m22
     if tr > 0.0:
@@ -72,9 +72,10 @@ def quat_from_matrix(R):
     else:
         s = 2.0 * math.sqrt(1.0 + m22 - m00 - m11)
         q = ((m02 + m20) / s, (m12 + m21) / s, 0.25 * s, (m10 - m01) / s)
-    q = np.array(q)
-    q /= np.linalg.norm(q)
-    return -q if q[3] < 0.0 else q
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    if q[3] < 0.0:
+        n = -n
+    return np.array((q[0] / n, q[1] / n, q[2] / n, q[3] / n))
 
 
 def matrix_from_quat(q):
@@ -315,10 +316,7 @@ class SimWorld:
         nz = self.noise
         if self.ideal or all(float(v) == 0.0 for v in nz.values()):
             return s
-        std = np.concatenate([
-            np.full(3, float(nz['position'])), np.full(3, float(nz['velocity'])),
-            np.full(3, float(nz['attitude'])), np.full(3, float(nz['angular_velocity'])),
-            np.full(2, float(nz['joint_angle'])), np.full(2, float(nz['joint_rate']))])
+        std = np.repeat([float(nz[k]) for k in STREAMS], (3, 3, 3, 3, 2, 2))
         e = self.rng_noise.standard_normal(16) * std
         rm = matmul3(self._R, expm_so3(float(e[6]), float(e[7]), float(e[8])))
         return BodyState(p=s.p + e[0:3], v=s.v + e[3:6], q=quat_from_matrix(rm),

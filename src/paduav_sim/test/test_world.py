@@ -177,3 +177,16 @@ def test_prime_holds_initial_sample():
     s0 = BodyState(p=np.array([1.0, 2.0, 3.0]))
     d.prime(s0)
     assert d.get(0.0).p is s0.p
+
+
+def test_quaternion_conversions_against_scipy():
+    from scipy.spatial.transform import Rotation
+
+    from paduav_sim.world import matrix_from_quat, quat_from_matrix
+    for i in range(100):
+        r = Rotation.random(random_state=i)
+        q = r.as_quat()
+        q = q if q[3] >= 0.0 else -q
+        np.testing.assert_allclose(quat_from_matrix(r.as_matrix()), q, atol=1e-12)
+        np.testing.assert_allclose(np.reshape(matrix_from_quat(q), (3, 3)), r.as_matrix(),
+                                   atol=1e-12)

@@ -30,6 +30,7 @@ from paduav_control.bridge.modes import mode_name
 MAV_CMD_COMPONENT_ARM_DISARM = 400
 MAV_CMD_DO_SET_MODE = 176
 MAX_PARSERS = 16
+ATTITUDE_FRESH_S = 1.0  # s, max ATTITUDE_QUATERNION age for the level-hover heading
 SIGNING_EPOCH = 1420070400  # 2015-01-01, MAVLink 2 signing timestamps count 10 us from it
 
 RESULT_NAMES = {
@@ -420,26 +421,33 @@ class SubplaneLink:
         self.safe_reason = reason
 
     def _stream(self, now):
-        setpoint = None
         if not self.link_up:
-            self._safe(now, 'link down')
+            reason = 'link down'
         elif self.rejected_reason:
-            self._safe(now, 'rejected command: ' + self.rejected_reason)
+            reason = 'rejected command: ' + self.rejected_reason
         elif self.command_t is None:
-            self._safe(now, 'no command yet')
+            reason = 'no command yet'
         elif now - self.command_t > self.bcfg.command_timeout_s:
-            self._safe(now, f'stale command (older than {self.bcfg.command_timeout_s:.3g} s)')
+            reason = f'stale command (older than {self.bcfg.command_timeout_s:.3g} s)'
         else:
+            reason = None
+        if reason is None:
             setpoint = self.command_setpoint
             if self.safe_action_active:
                 self.events.append((now, 'fresh command: streaming'))
             self.safe_action_active = False
             self.safe_reason = ''
-        if setpoint is None and self.link_up and self.cfg.safe_action == 'level_hover':
-            yaw = math.nan
-            if self.attitude_q is not None:
-                yaw = frames.yaw_of(frames.quat_enu_flu_to_ned_frd(self.attitude_q))
-            setpoint = sp.level_hover(self.cfg, yaw)
+        else:
+            setpoint = None
+            if self.link_up and self.cfg.safe_action == 'level_hover':
+                # Level at the current heading; without a fresh attitude the heading is unknown
+                # and a level setpoint could command a yaw turn, so nothing is sent then.
+                if self.attitude_t is not None and now - self.attitude_t <= ATTITUDE_FRESH_S:
+                    yaw = frames.yaw_of(frames.quat_enu_flu_to_ned_frd(self.attitude_q))
+                    setpoint = sp.level_hover(self.cfg, yaw)
+                else:
+                    reason += '; no fresh ATTITUDE_QUATERNION: not streaming'
+            self._safe(now, reason)
         if setpoint is None:
             self.streaming = False
             return

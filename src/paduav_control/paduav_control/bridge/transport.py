@@ -1,10 +1,11 @@
-"""Byte transports for one autopilot link: UDP (own implementation) and TCP/serial (pymavlink).
+"""Byte transports for one autopilot link: UDP and serial (own), TCP (pymavlink's mavtcp).
 
-UDP and serial are implemented here (serial with termios, so pyserial is not needed) rather than with ``pymavlink.mavutil.mavudp`` because, in ``udpin`` mode,
-mavudp sends every outgoing packet to every address that ever sent it a datagram; the bridge must
-send only to the one peer that proved to be the configured autopilot (see
-:meth:`UdpTransport.pin`). Every transport returns ``(data, address)`` pairs so that each source
-address gets its own MAVLink parser (garbage from one sender cannot corrupt another's stream).
+UDP is implemented here rather than with ``pymavlink.mavutil.mavudp`` because, in ``udpin``
+mode, mavudp sends every outgoing packet to every address that ever sent it a datagram; the bridge
+must send only to the one peer that proved to be the configured autopilot (see
+:meth:`UdpTransport.pin`). Serial uses termios directly, so pyserial is not needed. Every
+transport returns ``(data, address)`` pairs so that each source address gets its own MAVLink
+parser (garbage from one sender cannot corrupt another's stream).
 
 URL forms (as pymavlink): ``udpin:HOST:PORT`` (listen; PX4's offboard link sends to it),
 ``udpout:HOST:PORT`` (send to a listening peer), ``udp:`` (= udpin), ``tcp:HOST:PORT``,

@@ -16,10 +16,13 @@ Public API (other packages code against these names; optional keyword arguments 
     .update(p, v, ref: FlatReference) -> F_ext_d (3,) [N, world, net force, no gravity].
 ``allocation``
     FlatnessAllocator(mass, gravity, force_eps=0.1, omega_filter_tau=0.02,
-    omega_dot_filter_tau=0.02, omega_d_max=20.0, omega_dot_d_max=200.0) and BaselineAllocator
-    (same signature); .initial_memory() -> AllocationMemory;
-    .update(F_ext_d, ref, memory, dt) -> (AttitudeSetpoint, AllocationMemory).
-    allocate_singularity_free(F_nograv, theta, psi, z3_prev=None, force_eps=0.1) -> dict.
+    omega_dot_filter_tau=0.02, omega_d_max=20.0, omega_dot_d_max=200.0, z3_rate_max=20.0) and
+    BaselineAllocator (same signature); .initial_memory() -> AllocationMemory;
+    .update(F_ext_d, ref, memory, dt) -> (AttitudeSetpoint, AllocationMemory);
+    .update_fast(F_ext_d 3-tuple, theta, psi, memory, dt) -> (R_0d flat 9-tuple, F0 3-tuple,
+    AllocationMemory) (hot path, no checks; rates in memory.omega_d / omega_dot_d).
+    allocate_singularity_free(F_nograv, theta, psi, z3_prev=None, force_eps=0.1, dt=None,
+    z3_rate_max=20.0) -> dict(R_0d, R_l, F0, z1, z3, phibar, z3_lag, zero_force).
 ``attitude``
     HybridAttitudeController(M_res (3,3) or (3,), k_xi, k_omega, delta); .set_gains(k_xi=None,
     k_omega=None, delta=None); .initial_memory() -> AttitudeMemory;
@@ -27,8 +30,11 @@ Public API (other packages code against these names; optional keyword arguments 
     AttitudeMemory); residual_inertia(vehicle: VehicleParams) -> (3,3) M_res.
 ``thrust_allocation``
     ThrustAllocator(arm_length, thrust_max, method='min_dbeta'|'equal_split',
-    beta_dot_filter_tau=0.02, thrust_eps=1e-6); .initial_memory(beta=(0, 0)) -> ThrustMemory;
-    .update(force_body (3,), tau_b (3,), memory, dt) -> (ThrustAllocation, ThrustMemory).
+    beta_dot_filter_tau=0.02, thrust_eps=1e-6, reg_weight=1e-2);
+    .initial_memory(beta=(0, 0)) -> ThrustMemory;
+    .update(force_body (3,), tau_b (3,), memory, dt) -> (ThrustAllocation, ThrustMemory);
+    ThrustAllocation fields: thrust, beta_d, beta_dot_d, tau_x, tau_z (2,), saturated,
+    saturated_each, thrust_unclipped, T_x, T_z.
 ``actuation``
     body_wrench(T (2,), beta (2,), tau_sub (2,3), arm_length, include_joint_torque=False)
     -> (F_b (3,), tau_b (3,)) [eq. 45, body frame].
@@ -36,9 +42,13 @@ Public API (other packages code against these names; optional keyword arguments 
     JointTracker(k_p_beta, k_d_beta); .update(beta, beta_dot, beta_d, beta_dot_d) -> tau_y
     (float for scalars, (2,) for arrays; eq. 64 with the wrapped angle difference).
 ``controller``
-    PaduavController(params: PaduavParams, allocation='singularity_free'|'baseline');
-    .reset(); .update(state: BodyState, ref: FlatReference, dt) -> ControlOutput.
+    PaduavController(params: PaduavParams, allocation='singularity_free'|'baseline',
+    thrust_method='min_dbeta'); .reset(); .update(state: BodyState, ref: FlatReference, dt)
+    -> ControlOutput(commands, setpoint, force_world, force_nograv, tau_body, allocation,
+    xi_e, attitude_jumps, thrust_saturated, torque_saturated, saturated, valid, t).
+    Attributes: .position, .allocator, .attitude, .thrust, .joint, .M_res, .torque_max.
 ``errors``
     InvalidInput (ValueError): raised by ``PaduavController.update`` and the modules on a
     NaN/Inf input; the memory is left untouched so the caller can skip the sample.
+    NumericalError (FloatingPointError): a non-finite internal result (a bug; never expected).
 """

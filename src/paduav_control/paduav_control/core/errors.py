@@ -23,11 +23,11 @@ def check_finite(name, values):
         total = sum(values)
     except TypeError as exc:
         raise InvalidInput(f'{name}: expected numbers, got {values!r}') from exc
-    # NaN and +-Inf propagate into the sum (Inf - Inf = NaN); finite overflow is impossible for
-    # the short vectors used here.
+    # NaN and +-Inf propagate into the sum (Inf - Inf = NaN). Finite values so large that the
+    # sum overflows (~1e308) are rejected too, which is intended: no physical input is near.
     if total - total != 0.0:
         raise InvalidInput(f'{name} is not finite: {list(values)!r}')
 
 
-class NumericalError(RuntimeError):
+class NumericalError(FloatingPointError):
     """An internal computation produced a non-finite value (a bug; never expected)."""

@@ -98,6 +98,7 @@ class SimAutopilot:
         self.refuse_mode = ''
         self.drop_acks = 0                      # ignore this many COMMAND_LONGs (no ACK)
         self.heartbeats_enabled = True
+        self.attitude_enabled = True            # ATTITUDE_QUATERNION on/off
         self.silent = False                     # send nothing at all
         self.received = []                      # (t, msg) of every decoded frame, any source
         self.setpoint_times = deque(maxlen=1000)
@@ -168,7 +169,7 @@ class SimAutopilot:
                         self.mav.sys_status_send(0, 0, 0, 250, 16200, 520, 80, 0, 0, 0, 0, 0, 0)
                 if now >= next_att:
                     next_att = now + self.attitude_period
-                    if self.heartbeats_enabled:
+                    if self.heartbeats_enabled and self.attitude_enabled:
                         self.mav.attitude_quaternion_send(
                             int((now - self.t0) * 1000) & 0xFFFFFFFF, *self.q, *self.rates)
                 self._check_offboard(now)
