@@ -22,7 +22,12 @@
       k_xi: 2.0                   # 1/s^2, attitude gain (scaled by M_res, eq. 55)
       k_omega: 5.0                # 1/s, angular-rate gain
       k_p_beta: 2.0               # N m/rad, joint angle gain (eq. 64)
-      k_d_beta: 5.0               # N m s/rad, joint rate gain
+      k_d_beta: 2.0               # N m s/rad, joint rate gain. Table 2 gives 5.0; sampled at
+                                  # 200 Hz on J_iyy = 0.021 kg m^2 that loop is stable without
+                                  # delay but unstable with the paper's 0.01 s joint delay
+                                  # (spectral radius 1.21; largest stable value 2.58, see
+                                  # test_core_joint_gains.py). Measured with 5.0: tau_y chatters
+                                  # at its limit 70% of the time and case 1 drifts 1.3 m.
       hysteresis_delta: 0.1       # rad, delta of the hybrid jump set (eq. 27-28)
       # control-core additions (not in Table 2; docs/conventions.md, "Control core")
       force_eps: 0.1              # N, allocation: projection / zero-force blend threshold

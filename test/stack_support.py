@@ -115,7 +115,14 @@ class Proc:
 
 
 def run_stack(*args, timeout=300.0, env=None):
-    """Run ``stack`` to completion; returns (exit code, output)."""
+    """Run ``stack`` to completion; returns (exit code, output).
+
+    The lockstep command timeout is raised to 10 s (wall) unless given, so that a loaded
+    machine cannot turn a slow step into a reported timeout (the tests that want timeouts set
+    it).
+    """
+    if '--command-timeout' not in [str(a) for a in args]:
+        args = (*args, '--command-timeout', 10.0)
     proc = Proc(stack_command(*args), env or private_env())
     try:
         code = proc.wait(timeout)

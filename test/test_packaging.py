@@ -179,7 +179,11 @@ def check_dependencies(name, run_imports, test_imports, deps, local=(), not_impo
             continue
         key = key_of(module)
         used_test.add(key)
-        if key not in run_keys | test_keys:
+        if key in cyclic:
+            problems.append(f'{where}: imports {module!r}, which depends on {name}: a '
+                            'dependency cycle colcon cannot order; move this test into '
+                            f'{module}/test or the workspace test/ suites')
+        elif key not in run_keys | test_keys:
             problems.append(f'{where}: imports {module!r}; declare <test_depend>{key}'
                             f'</test_depend> in src/{name}/package.xml')
     for key in sorted(run_keys - used_run - set(not_imported)):
@@ -326,6 +330,7 @@ def expected_dependencies(name):
     test = set()
     if os.path.isdir(test_dir):
         test = {key_of(m) for m in imports_of(python_files(test_dir)) if m not in skip} - run
+        test -= dependents_of(name)
     return sorted(run), sorted(test)
 
 

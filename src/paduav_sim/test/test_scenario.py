@@ -6,12 +6,15 @@ hover value m_L g / 2 = 18.4 N. In case 2 the centripetal force m_L r w^2 is mad
 thrust of both subplanes, so the joints oscillate at the circle's frequency with amplitude
 r w^2 / g (0.010 rad for r = 1 m, period 20 s).
 
-With the paper's delays and the configured noise and disturbance, the joint loop of Table 2
-(k_d_beta = 5 N m s/rad on J_iyy = 0.021 kg m^2, a pole at 238 rad/s against a 0.01 s joint
-delay) is in a limit cycle at the torque limit, and joint-rate noise is amplified by k_d_beta;
-the vehicle still reaches and holds the vertical but with errors of up to ~1.5 m and ~10 deg over
-seeds 0-3 (measured: final x-axis error 1.4-7.5 deg, max position error 0.7-1.4 m). The noisy
-bounds below are set from those measurements with margin, not from a noise-propagation bound.
+With the paper's delays and the configured noise and disturbance, the position error has a
+static part, the constant disturbance force over the position stiffness,
+|F_dist| / (m_L k_p) = 0.28 N / (3.753 kg * 1.2 s^-2) = 0.06 m, plus a noise-driven part that is
+dominated by joint-angle noise propagating into the pitch torque tau_b,y = d (T_2z - T_1z).
+Measured over seeds 0-5 (k_d_beta = 2.0, see config/paduav.yaml): max position error
+0.13-0.29 m, final x-axis error 0.3-1.1 deg in case 1; 0.13-0.29 m and 0.1-1.1 deg in case 2.
+The noisy bounds below are about twice the worst measured value; they are not a
+noise-propagation bound. With Table 2's k_d_beta = 5.0 the joint loop is unstable under the
+0.01 s delay (test_core_joint_gains.py) and these bounds fail (1.3 m, 7.4 deg for seed 0).
 """
 
 import csv
@@ -84,10 +87,10 @@ def test_case1_singularity_free_paper_conditions(params):
     s, tab = _run(params, 'case1')
     assert not s['diverged'] and s['duration_simulated'] == pytest.approx(25.0)
     # body x axis points down (vertical) at the end, within the bound explained above
-    assert s['final_x_axis_error_deg'] < 10.0
+    assert s['final_x_axis_error_deg'] < 3.0
     x_axis = np.array(s['final_body_x_axis_world'])
-    assert math.degrees(math.acos(-x_axis[2])) < 10.0
-    assert s['max_position_error'] < 2.0
+    assert math.degrees(math.acos(-x_axis[2])) < 3.0
+    assert s['max_position_error'] < 0.6
     T = np.concatenate([tab['T1'], tab['T2']])
     assert T.min() >= 0.0 and T.max() <= 40.0
 
@@ -126,7 +129,7 @@ def test_case2_ideal_joints_follow_sinusoids(params):
 def test_case2_paper_conditions(params):
     s, tab = _run(params, 'case2')
     assert not s['diverged']
-    assert s['max_position_error'] < 2.0
+    assert s['max_position_error'] < 0.6
     late = tab['t'] >= 12.0
     for k in ('beta1', 'beta2'):
         r2, _ = _sinusoid_fit(tab['t'][late], tab[k][late], 20.0)

@@ -48,7 +48,7 @@ class Gains:
     k_xi: float = 2.0             # 1/s^2
     k_omega: float = 5.0          # 1/s
     k_p_beta: float = 2.0         # N m / rad
-    k_d_beta: float = 5.0         # N m s / rad
+    k_d_beta: float = 2.0         # N m s / rad (Table 2: 5.0; see config/paduav.yaml)
     hysteresis_delta: float = 0.1  # rad
     # additions of the control core (not in Table 2; docs/conventions.md)
     force_eps: float = 0.1              # N, allocation projection / zero-force threshold

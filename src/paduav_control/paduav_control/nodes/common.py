@@ -660,7 +660,6 @@ class PaduavNode(Node):
         self._reconfigure = False  # the declarations above are the initial configuration
         self.counters = {}
         self._inputs = {}
-        self._started_wall = time.monotonic()
         self._status_level = 0
         self._status_message = 'ok'
         self.finished = False
@@ -753,30 +752,42 @@ class PaduavNode(Node):
         self._status_message = str(message)
 
     def check_stale(self):
-        """Mark inputs silent for longer than their timeout; returns their names."""
+        """Mark inputs silent for longer than their timeout; returns their names.
+
+        An input that never delivered anything yet is only "waiting" (see
+        :meth:`waiting_inputs`), not stale: start-up order is not a fault.
+        """
         now = time.monotonic()
         default = self.p('nodes.stale_timeout')
         stale = []
         for name, info in self._inputs.items():
+            if info['last'] is None:
+                continue
             timeout = info['timeout'] or default
-            ref = info['last'] if info['last'] is not None else self._started_wall
-            if now - ref > timeout:
+            if now - info['last'] > timeout:
                 if not info['stale']:
                     info['stale'] = True
                     self.count(f'{name}.stale_events')
                     self.count('stale_events')
                     self.get_logger().warn(f'input {name} is stale: nothing for '
-                                           f'{now - ref:.1f} s (wall clock)')
+                                           f'{now - info["last"]:.1f} s (wall clock)')
                 stale.append(name)
         return stale
+
+    def waiting_inputs(self):
+        """Inputs that have not delivered a valid message yet."""
+        return [name for name, info in self._inputs.items() if info['last'] is None]
 
     def publish_diagnostics(self):
         """Publish one ``diagnostic_msgs/DiagnosticArray`` with level, message and counters."""
         stale = self.check_stale()
         level, message = self._status_level, self._status_message
+        waiting = self.waiting_inputs()
         if stale:
             level = max(level, 1)
             message = 'stale input: ' + ', '.join(stale)
+        elif level == 0 and waiting:
+            message = 'waiting for: ' + ', '.join(waiting)
         elif level == 0 and self.counters.get('rejected', 0):
             message = f'ok; {self.counters["rejected"]} messages rejected'
         msg = DiagnosticArray()

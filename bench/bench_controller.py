@@ -1,0 +1,265 @@
+"""Benchmark 1: cost of one PADUAV control step beside RotorPy's ``SE3Control.update``.
+
+The state stream is realistic: the headless case 1 loop (noise, delays, disturbance on) is run
+once with the real controller, and every (delayed measurement, reference, dt) it fed the
+controller is recorded. That stream is then replayed ``--passes`` times (controller reset at the
+start of each pass). Within one loop iteration, in the same process and interleaved:
+
+1. ``PaduavController.update`` (the full step, as the headless runner calls it);
+2. the same chain stage by stage on a second controller (position controller, allocation,
+   attitude controller, thrust allocation, both joint trackers), each stage timed alone;
+3. RotorPy's ``SE3Control.update`` (hummingbird parameters) on the same state and reference.
+
+Times are ``time.perf_counter_ns`` around each call (its own cost is measured and reported).
+
+Usage: ``python bench/bench_controller.py [--passes N] [--duration S]`` with the bench venv's
+Python and ``src/paduav_control:src/paduav_sim`` on PYTHONPATH (``bench/run`` does this).
+"""
+
+import argparse
+import gc
+import math
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import common  # noqa: E402
+import numpy as np  # noqa: E402
+
+from paduav_control.core import reference as refgen  # noqa: E402
+from paduav_control.core.controller import PaduavController  # noqa: E402
+from paduav_control.core.params import load_params  # noqa: E402
+from paduav_sim import scenario  # noqa: E402
+from paduav_sim.world import SimWorld  # noqa: E402
+
+STAGES = ('position', 'allocation', 'attitude', 'thrust_allocation', 'joint_trackers')
+
+
+def record_stream(params, duration, seed=0):
+    """Run case 1 headless (closed loop) and return [(meas, ref, dt)] fed to the controller."""
+    scn = scenario.load_scenario('case1')
+    world = SimWorld(params, seed=seed, ideal=False)
+    ctrl = PaduavController(params)
+    traj = refgen.from_config(scn.get('reference', {}))
+    dt = world.control_period
+    world.reset(scenario.initial_state(scn))
+    delays = world.make_delays()
+    delays.prime(world.sense())
+    stream = []
+    for _ in range(int(round(duration / dt))):
+        t = world.t
+        delays.push(world.sense())
+        meas = delays.get(t)
+        ref = traj.sample(t)
+        out = ctrl.update(meas, ref, dt)
+        stream.append((meas, ref, dt))
+        world.apply(out.commands[0], out.commands[1])
+        world.advance(dt)
+    return stream
+
+
+def rotorpy_inputs(stream):
+    """The same stream as RotorPy's state / flat-output dicts (built before timing)."""
+    out = []
+    z3 = np.zeros(3)
+    for meas, ref, _ in stream:
+        state = {'x': np.array(meas.p, dtype=float), 'v': np.array(meas.v, dtype=float),
+                 'q': np.array(meas.q, dtype=float), 'w': np.array(meas.omega, dtype=float)}
+        flat = {'x': np.array(ref.p, dtype=float), 'x_dot': np.array(ref.v, dtype=float),
+                'x_ddot': np.array(ref.a, dtype=float),
+                'x_dddot': np.array(getattr(ref, 'j', z3), dtype=float), 'x_ddddot': z3,
+                'yaw': float(ref.psi), 'yaw_dot': float(getattr(ref, 'psi_dot', 0.0)),
+                'yaw_ddot': 0.0}
+        out.append((float(meas.t), state, flat))
+    return out
+
+
+class StagedChain:
+    """The chain of ``PaduavController.update`` called stage by stage, each stage timed."""
+
+    def __init__(self, ctrl):
+        self.c = ctrl
+        from paduav_control.core.so3 import _quat_to_mat
+        self.quat_to_mat = _quat_to_mat
+
+    def step(self, meas, ref, dt, clock, acc):
+        c = self.c
+        p = tuple(float(x) for x in meas.p)
+        v = tuple(float(x) for x in meas.v)
+        q = tuple(float(x) for x in meas.q)
+        om = tuple(float(x) for x in meas.omega)
+        beta = (float(meas.beta[0]), float(meas.beta[1]))
+        bdot = (float(meas.beta_dot[0]), float(meas.beta_dot[1]))
+        pd = tuple(float(x) for x in ref.p)
+        vd = tuple(float(x) for x in ref.v)
+        ad = tuple(float(x) for x in ref.a)
+        theta, psi = float(ref.theta), float(ref.psi)
+
+        t0 = clock()
+        F = c.position.update_tuple(p, v, pd, vd, ad)
+        t1 = clock()
+        R0d, F0, amem = c.allocator.update_fast(F, theta, psi, c.alloc_memory, dt)
+        t2 = clock()
+        R = self.quat_to_mat(q)
+        tau, attmem = c.attitude.update_fast(R, om, R0d, amem.omega_d, amem.omega_dot_d,
+                                             c.att_memory)
+        t3 = clock()
+        tmem = c.thrust_memory
+        if tmem is None:
+            tmem = c.thrust.initial_memory(beta)
+        r, tmem = c.thrust.update_fast(F0[0], F0[2], tau[0], tau[1], tau[2], tmem, dt)
+        t4 = clock()
+        ju = c.joint.update_one
+        ju(beta[0], bdot[0], r[2], r[4])
+        ju(beta[1], bdot[1], r[3], r[5])
+        t5 = clock()
+        c.alloc_memory, c.att_memory, c.thrust_memory = amem, attmem, tmem
+        acc[0].append(t1 - t0)
+        acc[1].append(t2 - t1)
+        acc[2].append(t3 - t2)
+        acc[3].append(t4 - t3)
+        acc[4].append(t5 - t4)
+
+
+def timer_overhead_ns(clock, n=20000):
+    """Median cost of one back-to-back pair of clock reads [ns]."""
+    d = []
+    for _ in range(n):
+        a = clock()
+        b = clock()
+        d.append(b - a)
+    d.sort()
+    return d[len(d) // 2]
+
+
+def run(passes, duration, warmup=500):
+    params = load_params()
+    t_rec = time.perf_counter()
+    stream = record_stream(params, duration)
+    t_rec = time.perf_counter() - t_rec
+    try:
+        from rotorpy.controllers.quadrotor_control import SE3Control
+        from rotorpy.vehicles.hummingbird_params import quad_params
+        import rotorpy
+        rp = SE3Control(quad_params)
+        rp_in = rotorpy_inputs(stream)
+        rp_version = getattr(rotorpy, '__version__', None)
+        if rp_version is None:
+            from importlib.metadata import version
+            rp_version = version('rotorpy')
+    except ImportError as exc:
+        rp, rp_in, rp_version = None, None, f'not installed ({exc})'
+
+    full_ctrl = PaduavController(params)
+    staged = StagedChain(PaduavController(params))
+    clock = time.perf_counter_ns
+    full, rot = [], []
+    stage_acc = [[] for _ in STAGES]
+    staged_ok = True
+
+    # warm-up (not recorded)
+    for i in range(min(warmup, len(stream))):
+        meas, ref, dt = stream[i]
+        full_ctrl.update(meas, ref, dt)
+        if rp is not None:
+            rp.update(*rp_in[i])
+    try:
+        staged.step(*stream[0], clock, [[] for _ in STAGES])
+    except Exception as exc:  # noqa: BLE001 - the core API may change under us
+        staged_ok = f'stage-by-stage timing failed: {type(exc).__name__}: {exc}'
+
+    wall0 = time.perf_counter()
+    for _ in range(passes):
+        full_ctrl.reset()
+        staged.c.reset()
+        for i, (meas, ref, dt) in enumerate(stream):
+            a = clock()
+            full_ctrl.update(meas, ref, dt)
+            b = clock()
+            full.append(b - a)
+            if staged_ok is True:
+                staged.step(meas, ref, dt, clock, stage_acc)
+            if rp is not None:
+                t_, st, fl = rp_in[i]
+                a = clock()
+                rp.update(t_, st, fl)
+                b = clock()
+                rot.append(b - a)
+    wall = time.perf_counter() - wall0
+    ovh = timer_overhead_ns(clock)
+
+    us = 1e-3
+    res = {
+        'steps': len(full), 'passes': passes, 'stream_steps': len(stream),
+        'stream': f'case1 headless closed loop, {duration:g} s at '
+                  f'{1.0 / stream[0][2]:g} Hz, noise/delays/disturbance on, seed 0',
+        'record_seconds': t_rec, 'loop_wall_seconds': wall, 'timer_overhead_ns': ovh,
+        'gc_enabled': gc.isenabled(), 'rotorpy_version': rp_version,
+        'paduav_full_us': common.summary(full, us),
+        'rotorpy_se3_us': common.summary(rot, us) if rot else None,
+        'stages_us': ({name: common.summary(stage_acc[k], us) for k, name in enumerate(STAGES)}
+                      if staged_ok is True else staged_ok),
+    }
+    f = res['paduav_full_us']
+    if rot:
+        r = res['rotorpy_se3_us']
+        res['ratio_paduav_over_rotorpy_median'] = f['median'] / r['median']
+        res['ratio_paduav_over_rotorpy_p99'] = f['p99'] / r['p99']
+    res['target'] = {'full_step_us': 50.0, 'not_slower_than_rotorpy': True}
+    res['target_met'] = {
+        'median_within_50us': f['median'] <= 50.0,
+        'p99_within_50us': f['p99'] <= 50.0,
+        'not_slower_than_rotorpy_median': bool(rot) and f['median'] <= r['median'],
+    }
+    return res
+
+
+def render(res):
+    rows = []
+    f = res['paduav_full_us']
+    rows.append(['PADUAV full step (PaduavController.update)', common.fmt(f['median']),
+                 common.fmt(f['p99']), common.fmt(f['mean']), f['n']])
+    if isinstance(res['stages_us'], dict):
+        tot_med = 0.0
+        for name in STAGES:
+            s = res['stages_us'][name]
+            tot_med += s['median']
+            rows.append([f'  stage: {name}', common.fmt(s['median']), common.fmt(s['p99']),
+                         common.fmt(s['mean']), s['n']])
+        rows.append(['  sum of stage medians', common.fmt(tot_med), '', '', ''])
+        rows.append(['  rest (input checks, output packing)',
+                     common.fmt(f['median'] - tot_med), '', '', ''])
+    r = res['rotorpy_se3_us']
+    if r:
+        rows.append([f'RotorPy {res["rotorpy_version"]} SE3Control.update', common.fmt(r['median']),
+                     common.fmt(r['p99']), common.fmt(r['mean']), r['n']])
+        rows.append(['ratio PADUAV / RotorPy',
+                     common.fmt(res['ratio_paduav_over_rotorpy_median'], 2),
+                     common.fmt(res['ratio_paduav_over_rotorpy_p99'], 2), '', ''])
+    text = common.table(['controller step', 'median [us]', 'p99 [us]', 'mean [us]', 'steps'],
+                        rows)
+    met = res['target_met']
+    text += (f'\n\nStream: {res["stream"]}, replayed {res["passes"]}x, interleaved per step. '
+             f'Timer overhead {res["timer_overhead_ns"]} ns per reading pair (included).\n'
+             f'Target full step <= 50 us: median {"met" if met["median_within_50us"] else "NOT met"}'
+             f', p99 {"met" if met["p99_within_50us"] else "NOT met"}; not slower than RotorPy '
+             f'(median): {"met" if met["not_slower_than_rotorpy_median"] else "NOT met"}.')
+    return text
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--passes', type=int, default=3)
+    ap.add_argument('--duration', type=float, default=25.0, help='case 1 stream length [s]')
+    args = ap.parse_args(argv)
+    res = run(args.passes, args.duration)
+    if not math.isfinite(res['paduav_full_us'].get('median', float('nan'))):
+        return 1
+    common.emit('controller', 'Controller step', render(res), res)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
