@@ -140,9 +140,9 @@ def run(passes, duration, warmup=500):
     stream = record_stream(params, duration)
     t_rec = time.perf_counter() - t_rec
     try:
+        import rotorpy
         from rotorpy.controllers.quadrotor_control import SE3Control
         from rotorpy.vehicles.hummingbird_params import quad_params
-        import rotorpy
         rp = SE3Control(quad_params)
         rp_in = rotorpy_inputs(stream)
         rp_version = getattr(rotorpy, '__version__', None)
@@ -154,9 +154,11 @@ def run(passes, duration, warmup=500):
 
     full_ctrl = PaduavController(params)
     staged = StagedChain(PaduavController(params))
-    clock = time.perf_counter_ns
-    full, rot = [], []
-    stage_acc = [[] for _ in STAGES]
+    # 'wall': time.perf_counter_ns (what a loop sees, preemption included);
+    # 'cpu': time.thread_time_ns (this thread's CPU time: time preempted by other jobs of the
+    # shared machine is not counted). Passes alternate between the two clocks.
+    clocks = {'wall': time.perf_counter_ns, 'cpu': time.thread_time_ns}
+    acc = {k: {'full': [], 'rot': [], 'stages': [[] for _ in STAGES]} for k in clocks}
     staged_ok = True
 
     # warm-up (not recorded)
@@ -166,12 +168,15 @@ def run(passes, duration, warmup=500):
         if rp is not None:
             rp.update(*rp_in[i])
     try:
-        staged.step(*stream[0], clock, [[] for _ in STAGES])
+        staged.step(*stream[0], time.perf_counter_ns, [[] for _ in STAGES])
     except Exception as exc:  # noqa: BLE001 - the core API may change under us
         staged_ok = f'stage-by-stage timing failed: {type(exc).__name__}: {exc}'
 
     wall0 = time.perf_counter()
-    for _ in range(passes):
+    for k in range(2 * passes):
+        kind = 'wall' if k % 2 == 0 else 'cpu'
+        clock = clocks[kind]
+        full, rot, stage_acc = acc[kind]['full'], acc[kind]['rot'], acc[kind]['stages']
         full_ctrl.reset()
         staged.c.reset()
         for i, (meas, ref, dt) in enumerate(stream):
@@ -188,74 +193,96 @@ def run(passes, duration, warmup=500):
                 b = clock()
                 rot.append(b - a)
     wall = time.perf_counter() - wall0
-    ovh = timer_overhead_ns(clock)
 
     us = 1e-3
     res = {
-        'steps': len(full), 'passes': passes, 'stream_steps': len(stream),
+        'steps': len(acc['wall']['full']), 'passes_per_clock': passes,
+        'stream_steps': len(stream),
         'stream': f'case1 headless closed loop, {duration:g} s at '
                   f'{1.0 / stream[0][2]:g} Hz, noise/delays/disturbance on, seed 0',
-        'record_seconds': t_rec, 'loop_wall_seconds': wall, 'timer_overhead_ns': ovh,
+        'record_seconds': t_rec, 'loop_wall_seconds': wall,
+        'timer_overhead_ns': {k: timer_overhead_ns(c) for k, c in clocks.items()},
         'gc_enabled': gc.isenabled(), 'rotorpy_version': rp_version,
-        'paduav_full_us': common.summary(full, us),
-        'rotorpy_se3_us': common.summary(rot, us) if rot else None,
-        'stages_us': ({name: common.summary(stage_acc[k], us) for k, name in enumerate(STAGES)}
-                      if staged_ok is True else staged_ok),
     }
-    f = res['paduav_full_us']
-    if rot:
-        r = res['rotorpy_se3_us']
-        res['ratio_paduav_over_rotorpy_median'] = f['median'] / r['median']
-        res['ratio_paduav_over_rotorpy_p99'] = f['p99'] / r['p99']
+    for kind in clocks:
+        a = acc[kind]
+        res[kind] = {
+            'paduav_full_us': common.summary(a['full'], us),
+            'rotorpy_se3_us': common.summary(a['rot'], us) if a['rot'] else None,
+            'stages_us': ({name: common.summary(a['stages'][j], us)
+                           for j, name in enumerate(STAGES)} if staged_ok is True else staged_ok),
+        }
+        if a['rot']:
+            f, r = res[kind]['paduav_full_us'], res[kind]['rotorpy_se3_us']
+            res[kind]['ratio_paduav_over_rotorpy_median'] = f['median'] / r['median']
+            res[kind]['ratio_paduav_over_rotorpy_p99'] = f['p99'] / r['p99']
+    f = res['wall']['paduav_full_us']
+    r = res['wall']['rotorpy_se3_us']
+    rot = r is not None
     res['target'] = {'full_step_us': 50.0, 'not_slower_than_rotorpy': True}
     res['target_met'] = {
         'median_within_50us': f['median'] <= 50.0,
         'p99_within_50us': f['p99'] <= 50.0,
-        'not_slower_than_rotorpy_median': bool(rot) and f['median'] <= r['median'],
+        'cpu_median_within_50us': res['cpu']['paduav_full_us']['median'] <= 50.0,
+        'cpu_p99_within_50us': res['cpu']['paduav_full_us']['p99'] <= 50.0,
+        'not_slower_than_rotorpy_median': rot and f['median'] <= r['median'],
     }
     return res
 
 
 def render(res):
-    rows = []
-    f = res['paduav_full_us']
-    rows.append(['PADUAV full step (PaduavController.update)', common.fmt(f['median']),
-                 common.fmt(f['p99']), common.fmt(f['mean']), f['n']])
-    if isinstance(res['stages_us'], dict):
-        tot_med = 0.0
+    w, c = res['wall'], res['cpu']
+
+    def cells(x, y):
+        return [common.fmt(x['median']), common.fmt(x['p99']), common.fmt(y['median']),
+                common.fmt(y['p99']), x['n']]
+    rows = [['PADUAV full step (PaduavController.update)']
+            + cells(w['paduav_full_us'], c['paduav_full_us'])]
+    if isinstance(w['stages_us'], dict):
+        tw = tc = 0.0
         for name in STAGES:
-            s = res['stages_us'][name]
-            tot_med += s['median']
-            rows.append([f'  stage: {name}', common.fmt(s['median']), common.fmt(s['p99']),
-                         common.fmt(s['mean']), s['n']])
-        rows.append(['  sum of stage medians', common.fmt(tot_med), '', '', ''])
-        rows.append(['  rest (input checks, output packing)',
-                     common.fmt(f['median'] - tot_med), '', '', ''])
-    r = res['rotorpy_se3_us']
-    if r:
-        rows.append([f'RotorPy {res["rotorpy_version"]} SE3Control.update', common.fmt(r['median']),
-                     common.fmt(r['p99']), common.fmt(r['mean']), r['n']])
+            tw += w['stages_us'][name]['median']
+            tc += c['stages_us'][name]['median']
+            rows.append([f'  stage: {name}'] + cells(w['stages_us'][name], c['stages_us'][name]))
+        rows.append(['  sum of stage medians', common.fmt(tw), '', common.fmt(tc), '', ''])
+        rows.append(['  rest of update (input checks, output packing)',
+                     common.fmt(w['paduav_full_us']['median'] - tw), '',
+                     common.fmt(c['paduav_full_us']['median'] - tc), '', ''])
+    else:
+        rows.append([w['stages_us'], '', '', '', '', ''])
+    if w['rotorpy_se3_us']:
+        rows.append([f'RotorPy {res["rotorpy_version"]} SE3Control.update']
+                    + cells(w['rotorpy_se3_us'], c['rotorpy_se3_us']))
         rows.append(['ratio PADUAV / RotorPy',
-                     common.fmt(res['ratio_paduav_over_rotorpy_median'], 2),
-                     common.fmt(res['ratio_paduav_over_rotorpy_p99'], 2), '', ''])
-    text = common.table(['controller step', 'median [us]', 'p99 [us]', 'mean [us]', 'steps'],
-                        rows)
+                     common.fmt(w['ratio_paduav_over_rotorpy_median'], 2),
+                     common.fmt(w['ratio_paduav_over_rotorpy_p99'], 2),
+                     common.fmt(c['ratio_paduav_over_rotorpy_median'], 2),
+                     common.fmt(c['ratio_paduav_over_rotorpy_p99'], 2), ''])
+    text = common.table(['controller step', 'wall median [us]', 'wall p99 [us]',
+                         'CPU median [us]', 'CPU p99 [us]', 'steps per clock'], rows)
     met = res['target_met']
-    text += (f'\n\nStream: {res["stream"]}, replayed {res["passes"]}x, interleaved per step. '
-             f'Timer overhead {res["timer_overhead_ns"]} ns per reading pair (included).\n'
-             f'Target full step <= 50 us: median {"met" if met["median_within_50us"] else "NOT met"}'
-             f', p99 {"met" if met["p99_within_50us"] else "NOT met"}; not slower than RotorPy '
-             f'(median): {"met" if met["not_slower_than_rotorpy_median"] else "NOT met"}.')
+    ovh = res['timer_overhead_ns']
+
+    def word(ok):
+        return 'met' if ok else 'NOT met'
+    text += (f'\n\nStream: {res["stream"]}; {res["passes_per_clock"]} passes per clock, '
+             'passes alternating between the wall clock (perf_counter_ns) and the thread CPU '
+             'clock (thread_time_ns, excludes time preempted by other jobs), PADUAV and RotorPy '
+             f'interleaved per step. Clock-pair overhead (included): wall {ovh["wall"]} ns, CPU '
+             f'{ovh["cpu"]} ns.\nTarget full step <= 50 us (wall): median '
+             f'{word(met["median_within_50us"])}, p99 {word(met["p99_within_50us"])}; CPU median '
+             f'{word(met["cpu_median_within_50us"])}, CPU p99 {word(met["cpu_p99_within_50us"])}'
+             f'; not slower than RotorPy (median): {word(met["not_slower_than_rotorpy_median"])}.')
     return text
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    ap.add_argument('--passes', type=int, default=3)
+    ap.add_argument('--passes', type=int, default=2, help='passes per clock (wall, CPU)')
     ap.add_argument('--duration', type=float, default=25.0, help='case 1 stream length [s]')
     args = ap.parse_args(argv)
     res = run(args.passes, args.duration)
-    if not math.isfinite(res['paduav_full_us'].get('median', float('nan'))):
+    if not math.isfinite(res['wall']['paduav_full_us'].get('median', float('nan'))):
         return 1
     common.emit('controller', 'Controller step', render(res), res)
     return 0

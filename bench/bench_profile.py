@@ -47,7 +47,8 @@ def hot_spots(session, top=TOP):
     total = session.duration or 1.0
 
     def rows(idx):
-        items = sorted(acc.items(), key=lambda kv: -kv[1][idx])[:top]
+        items = sorted(((k, v) for k, v in acc.items() if not k[1].startswith(common.BENCH_DIR)),
+                       key=lambda kv: -kv[1][idx])[:top]
         return [{'function': k[0], 'file': _short(k[1]), 'line': k[2],
                  'self_s': v[0], 'total_s': v[1], 'self_pct': 100.0 * v[0] / total,
                  'total_pct': 100.0 * v[1] / total} for k, v in items]
@@ -72,6 +73,7 @@ def profile(fn, interval):
 
 def controller_workload(duration, passes):
     from bench_controller import record_stream
+
     from paduav_control.core.controller import PaduavController
     from paduav_control.core.params import load_params
     params = load_params()

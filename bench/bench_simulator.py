@@ -53,6 +53,32 @@ def run_paduav(params, duration):
     }
 
 
+def run_physics_only(params, duration):
+    """``SimWorld.advance`` alone (held hover command, no controller, sensing or logging)."""
+    from paduav_control.core.types import SubplaneCommand
+    from paduav_sim.world import SimWorld
+    scn = scenario.load_scenario('case1')
+    world = SimWorld(params, seed=0, ideal=False)
+    world.reset(scenario.initial_state(scn))
+    hover = 0.5 * float(params.vehicle.mass_total) * float(params.vehicle.gravity)
+    world.apply(SubplaneCommand(subplane=1, thrust=hover), SubplaneCommand(subplane=2,
+                                                                             thrust=hover))
+    dt = world.control_period
+    n = int(round(duration / dt))
+    with common.Stopwatch() as sw:
+        for _ in range(n):
+            world.advance(dt)
+    sim_time = n * dt
+    steps = sim_time / world.h
+    return {
+        'sim_time': sim_time, 'physics_steps': int(round(steps)),
+        'physics_rate_hz': 1.0 / world.h, 'wall': sw.wall, 'cpu': sw.cpu,
+        'rtf_wall': sim_time / sw.wall, 'rtf_cpu': sim_time / sw.cpu,
+        'steps_per_s_wall': steps / sw.wall, 'steps_per_s_cpu': steps / sw.cpu,
+        'us_per_physics_step_cpu': 1e6 * sw.cpu / steps,
+    }
+
+
 def run_rotorpy(duration):
     from rotorpy.controllers.quadrotor_control import SE3Control
     from rotorpy.estimators.nullestimator import NullEstimator
@@ -107,6 +133,7 @@ def run(duration, compare_duration):
     except ImportError as exc:
         rot = {'error': f'rotorpy not installed: {exc}'}
     after = run_paduav(params, compare_duration)
+    res['paduav_physics_only'] = run_physics_only(params, compare_duration)
     res['paduav_case1_compare_before'] = before
     res['paduav_case1_compare_after'] = after
     res['rotorpy_hover'] = rot
@@ -139,6 +166,7 @@ def render(res):
     else:
         row('RotorPy simulate() hover', rot)
     row('PADUAV case 1, compare window (after)', a)
+    row('PADUAV physics only (SimWorld.advance, held command)', res['paduav_physics_only'])
     if 'ratio_steps_per_s_wall' in res:
         rows.append(['ratio PADUAV / RotorPy (steps/s)', '', '', '', '',
                      common.fmt(res['ratio_steps_per_s_wall'], 1), '',

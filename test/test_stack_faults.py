@@ -209,3 +209,34 @@ def test_malformed_messages_are_rejected_counted_and_harmless(tmp_path):
     finally:
         probe.close()
         stack.kill()
+
+
+def test_late_joining_nodes_get_the_first_step_again_and_the_run_stays_exact(tmp_path):
+    """The plant starts alone (no graph wait); the controllers join seconds later.
+
+    Until a first command arrives the plant re-sends step 0 (priming sample included) instead
+    of advancing, so the run is still the headless one for the same seed.
+    """
+    require_ros()
+    env = private_env()
+    out = tmp_path / 'run'
+    duration, seed = 2.0, 6
+    cmds = dict(node_commands('--scenario', 'case2', '--duration', duration, '--seed', seed,
+                              '--out', out, '--no-plots', '--command-timeout', 0.5,
+                              '--ros-arg=-p', '--ros-arg=nodes.plant.wait_for_graph:=false'))
+    plant = Proc(cmds.pop('plant'), env)
+    others = []
+    try:
+        assert plant.wait_for('sending it again', 60), plant.text
+        others = [Proc(argv, env) for argv in cmds.values()]
+        assert plant.wait(120) == 0, plant.text[-3000:]
+        summary, table = read_outputs(out)
+        assert summary['stack_counters']['startup_retries'] >= 1
+        assert summary['stack_counters']['command_timeouts'] == 0
+        _, ref_table = headless('case2', duration, seed)
+        worst, column = max_difference(table, ref_table)
+        assert worst < AGREEMENT_TOL, f'{column} differs by {worst}'
+    finally:
+        plant.kill()
+        for proc in others:
+            proc.kill()

@@ -19,7 +19,7 @@ def test_recorded_bag_reproduces_the_outputs(tmp_path, storage, layout):
     pytest.importorskip('rosbags')
     from rosbags.rosbag2 import Reader
 
-    from paduav_control.nodes.recording import outputs_from_bag
+    from paduav_sim.plant_node import outputs_from_bag
     out, bag = tmp_path / 'run', tmp_path / 'bag'
     extra = ['--composed'] if layout == 'composed' else []
     code, text = run_stack('--scenario', 'case2', '--duration', 3.0, '--seed', 4, '--out', out,
@@ -34,7 +34,7 @@ def test_recorded_bag_reproduces_the_outputs(tmp_path, storage, layout):
     steps = 600
     assert counts['/paduav/subplane1/command'] == steps
     assert counts['/paduav/sim/ground_truth/odom'] == steps
-    assert counts['/paduav/odom'] == steps + 1  # and the priming sample
+    assert counts['/paduav/odom'] >= steps + 2  # and the priming sample, before and after t_0
     # WHEN the outputs are made from the bag, THEN they equal the plant's own
     from_bag = tmp_path / 'from_bag'
     summary = outputs_from_bag(bag, from_bag, scenario='case2', plots=True)

@@ -45,29 +45,6 @@ def test_synchronizer_drops_oldest_incomplete_stamps():
     assert sync.pending <= 4 and sync.dropped >= 6
 
 
-def test_delayed_signal_matches_the_headless_priming():
-    # GIVEN the plant's priming sample at -100 s and samples every 5 ms from 0
-    from paduav_sim.world import FeedbackDelays
-    delay = 0.02
-    sig = common.DelayedSignal(delay)
-    streams = ('position', 'velocity', 'attitude', 'angular_velocity', 'joint_angle',
-               'joint_rate')
-    lines = FeedbackDelays(dict.fromkeys(streams, delay))
-    prime = BodyState(p=np.array([9.0, 0, 0]), t=0.0)
-    sig.push(common.sec_to_ns(-100.0), prime.p)
-    lines.prime(prime)
-    for k in range(20):
-        t = k * 0.005
-        sample = BodyState(p=np.array([float(k), 0, 0]), t=t)
-        sig.push(common.sec_to_ns(t), sample.p)
-        lines.push(sample)
-        # THEN the delayed value is the same as the runner's at every step
-        value = sig.get(common.sec_to_ns(t))[1][0]
-        assert value == lines.get(t).p[0]
-        # the prime until 0.02 s, then the sample of t - 0.02 s
-        assert value == (9.0 if k < 4 else k - 4)
-
-
 def test_delayed_signal_holds_the_first_sample_without_priming():
     sig = common.DelayedSignal(0.01)
     assert sig.get(0) is None
@@ -233,3 +210,24 @@ def test_clip_symmetric():
     assert common.clip_symmetric(3.0, 2.0) == (2.0, True)
     assert common.clip_symmetric(-3.0, 2.0) == (-2.0, True)
     assert common.clip_symmetric(1.0, 2.0) == (1.0, False)
+
+
+def test_synchronizer_repeat_of_the_last_stamp_asks_for_a_resend():
+    fired, repeats = [], []
+    sync = common.StampSynchronizer(('a', 'b'), lambda ns, v: fired.append(ns),
+                                    on_repeat=repeats.append)
+    sync.add('a', 10, 1)
+    sync.add('b', 10, 2)
+    assert sync.add('a', 10, 1) and repeats == [10] and fired == [10]   # no second firing
+    assert not sync.add('a', 5, 1) and repeats == [10]                 # older: refused
+
+
+def test_delayed_signal_takes_a_late_priming_sample_until_it_releases():
+    sig = common.DelayedSignal(0.02)
+    sig.push(0, 'step0')                       # the t_0 sample came first
+    sig.push(common.sec_to_ns(-100.0), 'prime')
+    assert sig.get(0)[1] == 'prime'
+    sig.push(5_000_000, 'step1')
+    assert sig.get(20_000_000)[1] == 'step0'   # released from the line from here on
+    sig.push(common.sec_to_ns(-200.0), 'older')
+    assert sig.get(25_000_000)[1] == 'step1'

@@ -39,7 +39,7 @@ def test_composed_ideal_and_recording_options():
                                         '--record', '/tmp/bag'), python='py')
     assert len(cmds) == 1 and cmds[0][0] == 'composed'
     argv = cmds[0][1]
-    assert argv[2] == 'paduav_control.nodes.composed' and 'events' in argv
+    assert argv[2:4] == ['paduav_sim.plant_node', '--composed'] and 'events' in argv
     assert '--record' in argv and 'nodes.plant.ideal:=true' in argv
     for key in stack.DELAY_KEYS:
         assert f'delays.{key}:=0.0' in argv

@@ -30,6 +30,8 @@ the headless runner (:func:`paduav_sim.scenario.write_outputs`).
 """
 
 import math
+import os
+import sys
 import time
 
 from geometry_msgs.msg import WrenchStamped
@@ -242,6 +244,8 @@ class PlantNode(PaduavNode):
         self.wall_end = None
         self._graph_ok_since = None
         self._startup_wall = time.monotonic()
+        self._step_msgs, self._prime_msgs = [], []
+        self._stepped_ns = None
         for key in ('steps', 'command_timeouts', 'stale_commands', 'commands_late',
                     'commands_applied'):
             self.counters[key] = 0
@@ -294,13 +298,19 @@ class PlantNode(PaduavNode):
                                                clock=steady_clock())
 
     # ---------------------------------------------------------------- publishing
+    def _publish(self, publisher, msg):
+        publisher.publish(msg)
+        self._step_msgs.append((publisher, msg))
+
     def _publish_sample(self, sample, ns):
-        self._pub_odom.publish(state_to_odom(sample, ns, Odometry))
-        self._pub_joints.publish(arrays_to_joint_state(ns, sample.beta, sample.beta_dot,
-                                                       JointState))
+        self._publish(self._pub_odom, state_to_odom(sample, ns, Odometry))
+        self._publish(self._pub_joints, arrays_to_joint_state(ns, sample.beta,
+                                                              sample.beta_dot, JointState))
 
     def _publish_prime(self):
+        self._step_msgs = []
         self._publish_sample(self._prime, sec_to_ns(PRIME_STAMP))
+        self._prime_msgs = self._step_msgs
 
     def _publish_step(self):
         """Publish the state at the current time and wait for its commands."""
@@ -310,13 +320,19 @@ class PlantNode(PaduavNode):
         self.fresh = {1: None, 2: None}
         sample = self.world.sense()
         truth = self.world.true_state()
+        self._step_msgs = []
         self._publish_sample(sample, ns)
-        self._pub_gt_odom.publish(state_to_odom(truth, ns, Odometry))
-        self._pub_gt_joints.publish(arrays_to_joint_state(ns, truth.beta, truth.beta_dot,
-                                                          JointState))
+        if self.k == 0:
+            # the priming sample again, after t_0's: a subscriber matched between the two
+            # still holds the priming sample (DelayedSignal keeps the oldest one)
+            for publisher, msg in self._prime_msgs:
+                self._publish(publisher, msg)
+        self._publish(self._pub_gt_odom, state_to_odom(truth, ns, Odometry))
+        self._publish(self._pub_gt_joints, arrays_to_joint_state(ns, truth.beta,
+                                                                 truth.beta_dot, JointState))
         clock = ClockMsg()
         clock.clock = ns_to_stamp(ns)
-        self._pub_clock.publish(clock)
+        self._publish(self._pub_clock, clock)
         self._published_wall = time.monotonic()
         self.waiting = True
 
@@ -331,6 +347,9 @@ class PlantNode(PaduavNode):
         self.latest[i] = (ns, cmd)
         self.last_valid[i] = cmd
         if self.mode != 'lockstep':
+            return
+        if ns == self._stepped_ns:
+            self.count('commands_repeated')  # an answer to a re-sent step: already applied
             return
         if not self.waiting or ns != self.current_ns:
             self.count('commands_late')
@@ -386,10 +405,23 @@ class PlantNode(PaduavNode):
     def _check_timeout(self):
         if not self.waiting or self._finishing or self.wall_start is None:
             return
-        waited = time.monotonic() - self._published_wall
+        now = time.monotonic()
+        waited = now - self._published_wall
         if waited < self.p('nodes.plant.command_timeout'):
             return
         missing = [i for i in (1, 2) if self.fresh[i] is None]
+        if self.k == 0 and now - self.wall_start < self.p('nodes.plant.startup_timeout'):
+            # First step: DDS endpoints may still be matching although the graph is complete.
+            # Send the same messages again (the nodes that already answered re-send their
+            # cached outputs), so the run stays deterministic instead of losing step 0.
+            self.count('startup_retries')
+            self.get_logger().warn(f'no command for the first step yet (subplane '
+                                   f'{" and ".join(str(i) for i in missing)}): sending it '
+                                   'again')
+            for publisher, msg in self._prime_msgs + self._step_msgs:  # prime, t_0, prime
+                publisher.publish(msg)
+            self._published_wall = now
+            return
         self.count('command_timeouts')
         for i in missing:
             self.count(f'command{i}.timeouts')
@@ -431,6 +463,7 @@ class PlantNode(PaduavNode):
         """Apply the commands, log the row, check divergence, advance, publish the next state."""
         self.waiting = False
         ns = self.current_ns
+        self._stepped_ns = ns
         if self.world.apply(cmd1, cmd2):
             self.count('commands_applied')
             applied = (cmd1, cmd2)
@@ -538,9 +571,71 @@ class PlantNode(PaduavNode):
                                + (' and plots' if self.p('nodes.plant.plots') else ''))
 
 
+def outputs_from_bag(bag, out_dir, config=None, scenario=None, controller='singularity_free',
+                     plots=True, seed=0):
+    """Write ``trajectory.csv``, ``summary.json`` and plots from a bag of the stack.
+
+    The bag is one written by :class:`paduav_control.nodes.recording.RecorderNode`. Rows are
+    the stamps that have the true state and both commands (the commands stamped t_k are the ones
+    the lockstep plant applied at t_k). Returns the summary dict.
+    """
+    from paduav_control.core.params import load_params
+    from paduav_control.nodes.recording import read_bag
+    data = read_bag(bag)
+    c1, c2 = data['commands'][1], data['commands'][2]
+    records = []
+    for ns in sorted(data['truth']):
+        if ns < 0 or ns not in c1 or ns not in c2:
+            continue
+        held = (c1[ns].thrust, c2[ns].thrust, c1[ns].torque, c2[ns].torque)
+        records.append((ns / 1e9, ns, data['truth'][ns], (c1[ns], c2[ns]), held, True))
+    scn = headless.load_scenario(scenario or 'case1')
+    table = build_table(records, data['refs'], data['setpoints'], data['forces'],
+                        data['wrenches'], scn)
+    world = SimWorld(load_params(config), seed=seed)
+    duration = len(records) * world.control_period
+    summary = headless.summarize(table, scn, controller, seed, False, duration, 0.0, world)
+    summary.update(runner='rosbag', bag=os.path.abspath(str(bag)),
+                   messages_rejected=data['rejected'])
+    headless.write_outputs(out_dir, table, summary, plots)
+    return summary
+
+
+def _from_bag_main(argv):
+    import argparse
+    ap = argparse.ArgumentParser(prog='plant_simulator --from-bag',
+                                 description='scenario outputs from a recorded bag')
+    ap.add_argument('--from-bag', required=True, metavar='BAG')
+    ap.add_argument('--out', required=True)
+    ap.add_argument('--scenario', default='case1')
+    ap.add_argument('--controller', default='singularity_free')
+    ap.add_argument('--config', default=None)
+    ap.add_argument('--no-plots', action='store_true')
+    opts = ap.parse_args(argv)
+    summary = outputs_from_bag(opts.from_bag, opts.out, opts.config, opts.scenario,
+                               opts.controller, not opts.no_plots)
+    print(f'wrote {opts.out} from {opts.from_bag}: {summary.get("control_steps")} steps')
+    return 0
+
+
 def main(args=None):
-    """Run the plant simulator node; exit code 1 when diverged, 3 when aborted."""
-    return spin_nodes([PlantNode], args=args, help_text=__doc__)
+    """Run the plant node; exit code 1 when diverged, 3 when aborted.
+
+    ``--composed`` also runs every control node in this process and executor
+    (:func:`paduav_control.nodes.composed.factories`; ``--record BAG`` adds the recorder);
+    ``--from-bag BAG --out DIR`` only writes the scenario outputs of a recorded bag.
+    """
+    argv = list(sys.argv if args is None else args)
+    head = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
+    if '--from-bag' in head:
+        return _from_bag_main(head[1:])
+    if '--composed' in head:
+        from paduav_control.nodes import composed
+        argv.remove('--composed')
+        record, storage = composed.take_composed_args(argv)
+        return spin_nodes(composed.factories(record, storage) + [PlantNode], args=argv,
+                          until_finished=True, help_text=__doc__ + (main.__doc__ or ''))
+    return spin_nodes([PlantNode], args=argv, help_text=__doc__ + (main.__doc__ or ''))
 
 
 if __name__ == '__main__':

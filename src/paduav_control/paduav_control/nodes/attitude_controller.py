@@ -82,7 +82,8 @@ class AttitudeControllerNode(PaduavNode):
         self._rate = DelayedSignal(self.p('delays.angular_velocity'))
         self._beta = DelayedSignal(self.p('delays.joint_angle'))
         self._last_ns = None
-        self._sync = StampSynchronizer(('setpoint', 'odom', 'joint_states'), self._fire)
+        self._sync = StampSynchronizer(('setpoint', 'odom', 'joint_states'), self._fire,
+                                       on_repeat=self.resend)
         qos = data_qos(self.p('nodes.qos_depth'))
         self._pubs = [self.create_publisher(SubplaneCommandMsg,
                                             TOPICS['allocation'].format(i=i), qos)
@@ -174,8 +175,8 @@ class AttitudeControllerNode(PaduavNode):
                 torque=np.array([tau_x, 0.0, tau_z]),
                 beta_d=float(alloc.beta_d[k]), beta_dot_d=float(alloc.beta_dot_d[k]),
                 q_d=q_i, omega_d=omega_i, saturated=bool(alloc.saturated_each[k]))
-            pub.publish(command_to_msg(cmd, ns, SubplaneCommandMsg))
-        self._wrench_pub.publish(wrench_to_msg(sp.force_body, tau_b, ns, BODY_FRAME,
+            self.send(ns, pub, command_to_msg(cmd, ns, SubplaneCommandMsg))
+        self.send(ns, self._wrench_pub, wrench_to_msg(sp.force_body, tau_b, ns, BODY_FRAME,
                                                WrenchStamped))
         self.count('published')
 

@@ -376,13 +376,16 @@ class StampSynchronizer:
     """Fire ``callback(ns, values)`` once every named input has a sample with stamp ``ns``.
 
     Stamps at or before the last fired one are refused (``add`` returns False: a late or
-    duplicate sample); at most ``max_pending`` incomplete stamps are kept (oldest dropped,
-    counted in ``dropped``).
+    duplicate sample); a repeated sample of the last fired stamp calls ``on_repeat(ns)``
+    instead (the node re-sends the outputs it computed for it: a plant retrying a step gets the
+    same answer, nothing is computed twice). At most ``max_pending`` incomplete stamps are kept
+    (oldest dropped, counted in ``dropped``).
     """
 
-    def __init__(self, names, callback, max_pending=50):
+    def __init__(self, names, callback, max_pending=50, on_repeat=None):
         self.names = tuple(names)
         self._callback = callback
+        self._on_repeat = on_repeat
         self._max_pending = int(max_pending)
         self._pending = {}
         self.last_fired = None
@@ -393,6 +396,9 @@ class StampSynchronizer:
         if name not in self.names:
             raise KeyError(name)
         if self.last_fired is not None and ns <= self.last_fired:
+            if ns == self.last_fired and self._on_repeat is not None:
+                self._on_repeat(ns)
+                return True
             return False
         slot = self._pending.setdefault(ns, {})
         slot[name] = value
@@ -413,16 +419,19 @@ class StampSynchronizer:
 
 
 class DelayedSignal:
-    """A :class:`DelayLine` on integer-nanosecond stamps that holds its first sample.
+    """A :class:`DelayLine` on integer-nanosecond stamps that holds its oldest sample.
 
-    Before the first sample is ``delay`` old the first sample is returned (the vehicle was at
-    that state before the run started), so a delayed input never blocks the first steps. The
-    headless scenario runner treats its delay lines the same way.
+    Until the line releases its first sample, the OLDEST sample received is returned (the
+    vehicle was at that state before the run started), so a delayed input never blocks the
+    first steps. The lockstep plant sends a priming sample stamped -100 s before t_0, as the
+    headless runner primes its delay lines; a priming sample that arrives after the t_0 sample
+    (a subscriber matched in between) still becomes the held one.
     """
 
     def __init__(self, delay):
         self.line = DelayLine(delay)
         self._first = None
+        self._released = False
 
     @property
     def delay(self):
@@ -431,15 +440,18 @@ class DelayedSignal:
 
     def push(self, ns, value):
         """Add a sample stamped ``ns``; returns False when older than the newest one."""
-        if self._first is None:
+        if self._first is None or (ns < self._first[0] and not self._released):
             self._first = (ns, value)
         return self.line.push(ns_to_sec(ns), value)
 
     def get(self, ns):
         """Return ``(stamp s, value)`` seen at time ``ns``, or None before any sample."""
         out = self.line.get(ns_to_sec(ns))
-        if out is None and self._first is not None:
-            return ns_to_sec(self._first[0]), self._first[1]
+        if out is None:
+            if self._first is not None:
+                return ns_to_sec(self._first[0]), self._first[1]
+            return None
+        self._released = True
         return out
 
 
@@ -660,6 +672,7 @@ class PaduavNode(Node):
         self._reconfigure = False  # the declarations above are the initial configuration
         self.counters = {}
         self._inputs = {}
+        self._sent_ns, self._sent = None, []
         self._status_level = 0
         self._status_message = 'ok'
         self.finished = False
@@ -687,6 +700,20 @@ class PaduavNode(Node):
     def validate_parameters(self, values):
         """Cross-parameter checks of a subclass: return an error naming the parameter or None."""
         return None
+
+    def send(self, ns, publisher, msg):
+        """Publish ``msg`` computed for stamp ``ns`` and keep it for :meth:`resend`."""
+        if self._sent_ns != ns:
+            self._sent_ns, self._sent = ns, []
+        self._sent.append((publisher, msg))
+        publisher.publish(msg)
+
+    def resend(self, ns):
+        """Publish again the outputs computed for stamp ``ns`` (a repeated input)."""
+        if ns == self._sent_ns:
+            for publisher, msg in self._sent:
+                publisher.publish(msg)
+            self.count('resent')
 
     def p(self, name):
         """Current value of parameter ``name``."""

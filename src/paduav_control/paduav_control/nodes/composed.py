@@ -1,16 +1,20 @@
-"""Composed mode: the whole graph (plant included) in one process and one executor.
+"""Composed mode: every control node in one process and one executor.
 
-Usage (what ``stack --composed`` runs)::
+Usage::
 
-    python -m paduav_control.nodes.composed [--executor single|events] [--no-plant]
+    python -m paduav_control.nodes.composed [--executor single|events]
         [--record BAG [--bag-storage mcap|sqlite3]] --ros-args --params-file config/paduav.yaml
-        -p nodes.plant.scenario:=case1 ...
+
+runs reference, position_controller, flatness_allocation, attitude_controller and both joint
+trackers (for a real vehicle behind the MAVLink bridge, or a plant elsewhere). The whole graph
+with the plant in one process is ``python -m paduav_sim.plant_node --composed`` (what
+``stack --composed`` runs), which adds :class:`paduav_sim.plant_node.PlantNode` to
+:func:`factories` (paduav_sim depends on paduav_control, not the other way round).
 
 The ``--ros-args`` apply to every node of the process (the parameters of the stack are named so
 that they do not collide); the two joint trackers get ``subplane`` 1 and 2 and the names
-``joint_tracker1`` / ``joint_tracker2``. The process returns when the plant finishes its run,
-with the plant's exit code. Messages still travel through the middleware, as between
-processes, but no process switch is needed per hop.
+``joint_tracker1`` / ``joint_tracker2``. Messages still travel through the middleware, as
+between processes, but no process switch is needed per hop.
 """
 
 import sys
@@ -25,20 +29,18 @@ from paduav_control.nodes.position_controller import PositionControllerNode
 from paduav_control.nodes.reference import ReferenceNode
 
 
-def _take(argv, flag, has_value=True):
-    if flag not in argv:
-        return None if has_value else False
+def _take(argv, flag):
+    head = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
+    if flag not in head:
+        return None
     i = argv.index(flag)
-    if not has_value:
-        del argv[i]
-        return True
     value = argv[i + 1]
     del argv[i:i + 2]
     return value
 
 
-def factories(with_plant=True, record=None, storage='mcap'):
-    """Node factories of the composed graph, in start order."""
+def factories(record=None, storage='mcap'):
+    """Node factories of the control nodes (and the recorder), in start order."""
     out = [
         ReferenceNode, PositionControllerNode, FlatnessAllocationNode, AttitudeControllerNode,
         lambda: JointTrackerNode(node_name='joint_tracker1',
@@ -49,20 +51,21 @@ def factories(with_plant=True, record=None, storage='mcap'):
     if record:
         from paduav_control.nodes.recording import RecorderNode
         out.insert(0, lambda: RecorderNode(record, storage))
-    if with_plant:
-        from paduav_sim.plant_node import PlantNode
-        out.append(PlantNode)
     return out
 
 
-def main(args=None):
-    """Run every node in one process; returns the plant's exit code."""
-    argv = list(sys.argv if args is None else args)
-    with_plant = not _take(argv, '--no-plant', has_value=False)
+def take_composed_args(argv):
+    """Remove ``--record BAG`` and ``--bag-storage S`` from ``argv``; returns (record, storage)."""
     record = _take(argv, '--record')
     storage = _take(argv, '--bag-storage') or 'mcap'
-    return spin_nodes(factories(with_plant, record, storage), args=argv,
-                      until_finished=with_plant, help_text=__doc__)
+    return record, storage
+
+
+def main(args=None):
+    """Run every control node in one process until interrupted."""
+    argv = list(sys.argv if args is None else args)
+    record, storage = take_composed_args(argv)
+    return spin_nodes(factories(record, storage), args=argv, help_text=__doc__)
 
 
 if __name__ == '__main__':

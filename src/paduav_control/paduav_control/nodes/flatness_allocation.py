@@ -51,7 +51,8 @@ class FlatnessAllocationNode(PaduavNode):
         super().__init__('flatness_allocation', SPECS, **kwargs)
         self._build()
         self._last_ns = None
-        self._sync = StampSynchronizer(('force', 'reference'), self._fire)
+        self._sync = StampSynchronizer(('force', 'reference'), self._fire,
+                                       on_repeat=self.resend)
         qos = data_qos(self.p('nodes.qos_depth'))
         self._pub = self.create_publisher(AttitudeSetpointMsg, TOPICS['attitude_setpoint'], qos)
         self.create_subscription(WrenchStamped, TOPICS['force_command'], self._on_force, qos)
@@ -100,7 +101,7 @@ class FlatnessAllocationNode(PaduavNode):
             return
         self._memory = memory
         self._last_ns = ns
-        self._pub.publish(setpoint_to_msg(setpoint, ns, AttitudeSetpointMsg))
+        self.send(ns, self._pub, setpoint_to_msg(setpoint, ns, AttitudeSetpointMsg))
         self.count('published')
 
 

@@ -48,7 +48,8 @@ class JointTrackerNode(PaduavNode):
         self._build()
         self._angle = DelayedSignal(self.p('delays.joint_angle'))
         self._rate = DelayedSignal(self.p('delays.joint_rate'))
-        self._sync = StampSynchronizer(('allocation', 'joint_states'), self._fire)
+        self._sync = StampSynchronizer(('allocation', 'joint_states'), self._fire,
+                                       on_repeat=self.resend)
         qos = data_qos(self.p('nodes.qos_depth'))
         self._pub = self.create_publisher(
             SubplaneCommandMsg, TOPICS['command'].format(i=self.subplane), qos)
@@ -103,7 +104,7 @@ class JointTrackerNode(PaduavNode):
             self.count('torque_saturated')
         cmd.torque = cmd.torque.copy()
         cmd.torque[1] = tau_y
-        self._pub.publish(command_to_msg(cmd, ns, SubplaneCommandMsg))
+        self.send(ns, self._pub, command_to_msg(cmd, ns, SubplaneCommandMsg))
         self.count('published')
 
 

@@ -307,8 +307,22 @@ class MavlinkBridgeNode(Node):
         self.bridge.stop()
 
 
+HELP = """usage: ros2 run paduav_control mavlink_bridge [--ros-args -p config_file:=PATH ...]
+
+MAVLink 2 bridge: streams each subplane's SubplaneCommand to its PX4 or ArduPilot autopilot
+(profiles actuator_controls, attitude_thrust, rates_thrust), publishes bridge_status, battery,
+/diagnostics and the estimated joint states; services ~/arm, ~/disarm, ~/set_offboard act on
+both subplanes together. Configuration: config/bridge.yaml (docs/mavlink_bridge.md)."""
+
+
 def main(args=None):
     """Entry point: ``ros2 run paduav_control mavlink_bridge --ros-args --params-file ...``."""
+    argv = sys.argv[1:] if args is None else list(args)
+    if '--ros-args' in argv:
+        argv = argv[:argv.index('--ros-args')]
+    if '-h' in argv or '--help' in argv:
+        print(HELP)
+        return 0
     rclpy.init(args=args)
     node = None
     code = 0

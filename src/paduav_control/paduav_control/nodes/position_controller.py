@@ -43,7 +43,8 @@ class PositionControllerNode(PaduavNode):
         self._build()
         self._pos = DelayedSignal(self.p('delays.position'))
         self._vel = DelayedSignal(self.p('delays.velocity'))
-        self._sync = StampSynchronizer(('odom', 'reference'), self._fire)
+        self._sync = StampSynchronizer(('odom', 'reference'), self._fire,
+                                       on_repeat=self.resend)
         qos = data_qos(self.p('nodes.qos_depth'))
         self._pub = self.create_publisher(WrenchStamped, TOPICS['force_command'], qos)
         self.create_subscription(Odometry, TOPICS['odom'], self._on_odom, qos)
@@ -87,7 +88,8 @@ class PositionControllerNode(PaduavNode):
             self.count('core_rejected')
             self.get_logger().warn(f'position controller: {exc}', throttle_duration_sec=1.0)
             return
-        self._pub.publish(wrench_to_msg(force, (0.0, 0.0, 0.0), ns, WORLD_FRAME, WrenchStamped))
+        self.send(ns, self._pub,
+                  wrench_to_msg(force, (0.0, 0.0, 0.0), ns, WORLD_FRAME, WrenchStamped))
         self.count('published')
 
 

@@ -10,9 +10,10 @@ Usage::
 
     python -m paduav_control.nodes.recording record --bag BAG [--storage mcap|sqlite3]
         [--ros-args ...]
-    python -m paduav_control.nodes.recording outputs BAG --out DIR [--scenario case1]
 
-``outputs`` rebuilds the trajectory table of the headless runner (true state from the
+:func:`read_bag` returns the per-stamp content of such a bag;
+``python -m paduav_sim.plant_node --from-bag BAG --out DIR`` (``stack --from-bag``) turns it
+into the trajectory table of the headless runner (true state from the
 ``/paduav/sim/ground_truth/*`` topics, the reference, ``q_d`` from the attitude setpoint, the
 commands) and writes ``trajectory.csv``, ``summary.json`` and the plots, like ``scenario``.
 """
@@ -192,38 +193,8 @@ def read_bag(path):
     return out
 
 
-def outputs_from_bag(bag, out_dir, config=None, scenario=None, controller='singularity_free',
-                     plots=True, seed=0):
-    """Write ``trajectory.csv``, ``summary.json`` and plots from a recorded bag.
-
-    Rows are the stamps that have the true state and both commands (the commands stamped t_k
-    are the ones the lockstep plant applied at t_k). Returns the summary dict.
-    """
-    from paduav_control.core.params import load_params
-    from paduav_sim import scenario as headless
-    from paduav_sim.plant_node import build_table
-    from paduav_sim.world import SimWorld
-    data = read_bag(bag)
-    c1, c2 = data['commands'][1], data['commands'][2]
-    records = []
-    for ns in sorted(data['truth']):
-        if ns < 0 or ns not in c1 or ns not in c2:
-            continue
-        held = (c1[ns].thrust, c2[ns].thrust, c1[ns].torque, c2[ns].torque)
-        records.append((ns / 1e9, ns, data['truth'][ns], (c1[ns], c2[ns]), held, True))
-    scn = headless.load_scenario(scenario or 'case1')
-    table = build_table(records, data['refs'], data['setpoints'], data['forces'],
-                        data['wrenches'], scn)
-    world = SimWorld(load_params(config), seed=seed)
-    duration = len(records) * world.control_period
-    summary = headless.summarize(table, scn, controller, seed, False, duration, 0.0, world)
-    summary.update(runner='rosbag', bag=os.path.abspath(bag), messages_rejected=data['rejected'])
-    headless.write_outputs(out_dir, table, summary, plots)
-    return summary
-
-
 def main(args=None):
-    """``record`` (a recorder node) or ``outputs`` (scenario outputs from a bag)."""
+    """Run a recorder node (``record --bag BAG``)."""
     from rclpy.utilities import remove_ros_args
     argv = list(sys.argv if args is None else args)
     ap = argparse.ArgumentParser(prog='recording', description=__doc__.split('\n\n')[0])
@@ -232,19 +203,7 @@ def main(args=None):
     rec.add_argument('--bag', required=True)
     rec.add_argument('--storage', default='mcap', choices=('mcap', 'sqlite3'))
     rec.add_argument('--executor', default='single', choices=('single', 'events'))
-    outp = sub.add_parser('outputs')
-    outp.add_argument('bag')
-    outp.add_argument('--out', required=True)
-    outp.add_argument('--scenario', default='case1')
-    outp.add_argument('--controller', default='singularity_free')
-    outp.add_argument('--config', default=None)
-    outp.add_argument('--no-plots', action='store_true')
     opts = ap.parse_args(remove_ros_args(argv)[1:])
-    if opts.command == 'outputs':
-        summary = outputs_from_bag(opts.bag, opts.out, opts.config, opts.scenario,
-                                   opts.controller, not opts.no_plots)
-        print(f'wrote {opts.out}: {summary.get("control_steps")} steps')
-        return 0
     _, argv = split_executor_arg(argv)
     ros_argv = [argv[0], '--executor', opts.executor] + (
         argv[argv.index('--ros-args'):] if '--ros-args' in argv else [])

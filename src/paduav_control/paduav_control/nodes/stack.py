@@ -10,7 +10,8 @@ Usage::
 
 Each node runs as its own process (``python -m paduav_control.nodes.<node>`` and
 ``python -m paduav_sim.plant_node``, with ``--ros-args --params-file config/paduav.yaml``), or all
-of them in one process and one executor with ``--composed``. Their output is forwarded line by
+of them in one process and one executor with ``--composed``
+(``python -m paduav_sim.plant_node --composed``). Their output is forwarded line by
 line with a ``[name]`` prefix. The run ends when the plant has simulated the duration (it writes
 ``DIR/trajectory.csv``, ``summary.json`` and the plots like the headless ``scenario`` runner);
 Ctrl-C (SIGINT) or SIGTERM stops every process cleanly (SIGINT, then SIGTERM, then SIGKILL after
@@ -119,7 +120,8 @@ def process_commands(opts, python=None):
     common = common_ros_args(opts)
     plant = plant_ros_args(opts)
     if opts.composed:
-        argv = [python, '-m', 'paduav_control.nodes.composed', '--executor', opts.executor]
+        argv = [python, '-m', 'paduav_sim.plant_node', '--composed', '--executor',
+                opts.executor]
         if opts.record:
             argv += ['--record', os.path.abspath(opts.record), '--bag-storage', opts.bag_storage]
         return [('composed', argv + ['--ros-args'] + common + plant)]
@@ -293,12 +295,10 @@ def main(args=None):
         if not opts.out:
             print('stack: --from-bag needs --out DIR', file=sys.stderr)
             return 2
-        from paduav_control.nodes.recording import outputs_from_bag
-        summary = outputs_from_bag(opts.from_bag, opts.out, config=opts.config,
-                                   scenario=opts.scenario, controller=opts.controller,
-                                   plots=not opts.no_plots)
-        print(f'wrote {opts.out} from {opts.from_bag}: {summary.get("control_steps")} steps')
-        return 0
+        argv = [sys.executable, '-m', 'paduav_sim.plant_node', '--from-bag', opts.from_bag,
+                '--out', opts.out, '--scenario', opts.scenario, '--controller',
+                opts.controller, '--config', _config_path(opts.config)]
+        return subprocess.call(argv + (['--no-plots'] if opts.no_plots else []))
     return run(opts)
 
 
