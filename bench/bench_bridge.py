@@ -25,7 +25,6 @@ Usage (workspace venv, after ``source install/setup.bash``):
 import argparse
 import json
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -47,7 +46,7 @@ def proc_cpu_seconds(pid):
 
 def run(seconds, rate, executor='multi', warmup=1.5):
     work = tempfile.mkdtemp(prefix='paduav-bench-bridge-')
-    domain = random.randint(40, 99)
+    domain = common.private_domain_id()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1')
     ports_file = os.path.join(work, 'ports.json')
     out_file = os.path.join(work, 'stamps.json')

@@ -158,7 +158,8 @@ def run(passes, duration, warmup=500):
     # 'cpu': time.thread_time_ns (this thread's CPU time: time preempted by other jobs of the
     # shared machine is not counted). Passes alternate between the two clocks.
     clocks = {'wall': time.perf_counter_ns, 'cpu': time.thread_time_ns}
-    acc = {k: {'full': [], 'rot': [], 'stages': [[] for _ in STAGES]} for k in clocks}
+    acc = {k: {'full': [], 'rot': [], 'alone': [], 'stages': [[] for _ in STAGES]}
+           for k in clocks}
     staged_ok = True
 
     # warm-up (not recorded)
@@ -173,12 +174,21 @@ def run(passes, duration, warmup=500):
         staged_ok = f'stage-by-stage timing failed: {type(exc).__name__}: {exc}'
 
     wall0 = time.perf_counter()
-    for k in range(2 * passes):
+    for k in range(4 * passes):
         kind = 'wall' if k % 2 == 0 else 'cpu'
         clock = clocks[kind]
         full, rot, stage_acc = acc[kind]['full'], acc[kind]['rot'], acc[kind]['stages']
         full_ctrl.reset()
         staged.c.reset()
+        if k % 4 >= 2:
+            # PADUAV alone, back to back (no other code between the steps)
+            alone = acc[kind]['alone']
+            for meas, ref, dt in stream:
+                a = clock()
+                full_ctrl.update(meas, ref, dt)
+                b = clock()
+                alone.append(b - a)
+            continue
         for i, (meas, ref, dt) in enumerate(stream):
             a = clock()
             full_ctrl.update(meas, ref, dt)
@@ -208,6 +218,7 @@ def run(passes, duration, warmup=500):
         a = acc[kind]
         res[kind] = {
             'paduav_full_us': common.summary(a['full'], us),
+            'paduav_full_alone_us': common.summary(a['alone'], us),
             'rotorpy_se3_us': common.summary(a['rot'], us) if a['rot'] else None,
             'stages_us': ({name: common.summary(a['stages'][j], us)
                            for j, name in enumerate(STAGES)} if staged_ok is True else staged_ok),
@@ -225,6 +236,7 @@ def run(passes, duration, warmup=500):
         'p99_within_50us': f['p99'] <= 50.0,
         'cpu_median_within_50us': res['cpu']['paduav_full_us']['median'] <= 50.0,
         'cpu_p99_within_50us': res['cpu']['paduav_full_us']['p99'] <= 50.0,
+        'alone_cpu_median_within_50us': res['cpu']['paduav_full_alone_us']['median'] <= 50.0,
         'not_slower_than_rotorpy_median': rot and f['median'] <= r['median'],
     }
     return res
@@ -237,7 +249,9 @@ def render(res):
         return [common.fmt(x['median']), common.fmt(x['p99']), common.fmt(y['median']),
                 common.fmt(y['p99']), x['n']]
     rows = [['PADUAV full step (PaduavController.update)']
-            + cells(w['paduav_full_us'], c['paduav_full_us'])]
+            + cells(w['paduav_full_us'], c['paduav_full_us']),
+            ['PADUAV full step, alone (back-to-back passes)']
+            + cells(w['paduav_full_alone_us'], c['paduav_full_alone_us'])]
     if isinstance(w['stages_us'], dict):
         tw = tc = 0.0
         for name in STAGES:
@@ -267,12 +281,14 @@ def render(res):
         return 'met' if ok else 'NOT met'
     text += (f'\n\nStream: {res["stream"]}; {res["passes_per_clock"]} passes per clock, '
              'passes alternating between the wall clock (perf_counter_ns) and the thread CPU '
-             'clock (thread_time_ns, excludes time preempted by other jobs), PADUAV and RotorPy '
-             f'interleaved per step. Clock-pair overhead (included): wall {ovh["wall"]} ns, CPU '
+             'clock (thread_time_ns, excludes time preempted by other jobs), PADUAV, its stages '
+             'and RotorPy interleaved per step, then PADUAV alone. Clock-pair overhead '
+             f'(included): wall {ovh["wall"]} ns, CPU '
              f'{ovh["cpu"]} ns.\nTarget full step <= 50 us (wall): median '
              f'{word(met["median_within_50us"])}, p99 {word(met["p99_within_50us"])}; CPU median '
              f'{word(met["cpu_median_within_50us"])}, CPU p99 {word(met["cpu_p99_within_50us"])}'
-             f'; not slower than RotorPy (median): {word(met["not_slower_than_rotorpy_median"])}.')
+             f', alone CPU median {word(met["alone_cpu_median_within_50us"])}; not slower '
+             f'than RotorPy (median): {word(met["not_slower_than_rotorpy_median"])}.')
     return text
 
 

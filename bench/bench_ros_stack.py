@@ -23,7 +23,6 @@ Usage (workspace venv, after ``source install/setup.bash``):
 import argparse
 import json
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -58,7 +57,8 @@ def _env(domain):
 
 def run_stack(executor, composed, duration, domain, work, probe, timeout):
     """One stack run; returns (result dict, probe data or None)."""
-    tag = f'{executor}{"_composed" if composed else ""}{"_probe" if probe else ""}'
+    tag = (f'{executor}{"_composed" if composed else ""}{"_probe" if probe else ""}'
+           f'_d{domain}')
     out_dir = os.path.join(work, tag)
     log_path = os.path.join(work, f'{tag}.log')
     env = _env(domain)
@@ -124,6 +124,22 @@ def run_stack(executor, composed, duration, domain, work, probe, timeout):
     return res, data
 
 
+def run_clean(executor, composed, duration, work, probe, timeout, tries=2):
+    """:func:`run_stack` on a fresh private domain; once more on another if it was disturbed.
+
+    A run is disturbed when its plant saw commands of another stamp (``commands_late``) or
+    timed out: another graph on the same ROS_DOMAIN_ID (the machine is shared).
+    """
+    for attempt in range(tries):
+        domain = common.private_domain_id()
+        res, data = run_stack(executor, composed, duration, domain, work, probe, timeout)
+        res['domain_id'] = domain
+        res['attempt'] = attempt + 1
+        if not (res.get('commands_late') or res.get('command_timeouts') or res.get('error')):
+            break
+    return res, data
+
+
 def latencies(data):
     """Per-hop and end-to-end latencies [us] from the probe's arrival times."""
     arr = {name: {st: t for st, t in rows if st >= 0} for name, rows in data.items()}
@@ -151,18 +167,15 @@ def latencies(data):
 
 def run(duration, baseline, composed, timeout):
     work = tempfile.mkdtemp(prefix='paduav-bench-ros-')
-    domain = random.randint(40, 99)
     configs = [('single', False), ('events', False)]
     if composed:
         configs.append(('events', True))
-    res = {'duration_s': duration, 'domain_id': domain, 'work_dir': work, 'runs': []}
+    res = {'duration_s': duration, 'work_dir': work, 'runs': []}
     for executor, comp in configs:
         entry = {'executor': executor, 'composed': comp}
         if baseline:
-            entry['baseline'], _ = run_stack(executor, comp, duration, domain, work, False,
-                                             timeout)
-        entry['probed'], data = run_stack(executor, comp, duration, domain, work, True,
-                                          timeout)
+            entry['baseline'], _ = run_clean(executor, comp, duration, work, False, timeout)
+        entry['probed'], data = run_clean(executor, comp, duration, work, True, timeout)
         entry['latency_us'] = latencies(data) if data else None
         res['runs'].append(entry)
     e2e = [r['latency_us'][E2E[0]]['p99'] for r in res['runs']
@@ -214,7 +227,7 @@ def render(res):
                 text += f'\n\n{_label(r)} ({key}) failed: {r[key]["error"][-600:]}'
     met = res['target_met']
     text += (f'\n\nCase 1, {res["duration_s"]:g} s simulated (200 Hz control, 5 physics substeps'
-             f' per step), lockstep, ROS_DOMAIN_ID {res["domain_id"]}. Latencies from the probe '
+             f' per step), lockstep, a private ROS_DOMAIN_ID per run. Latencies from the probe '
              f'(arrival times matched by stamp).\nTarget 1 kHz loop: '
              f'{"met" if met["loop_1khz"] else "NOT met"}; end-to-end p99 <= 2 ms: '
              f'{"met" if met["e2e_p99_within_2ms"] else "NOT met"} (separate processes).')

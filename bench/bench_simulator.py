@@ -175,7 +175,10 @@ def render(res):
                          'RTF wall', 'steps/s wall', 'RTF cpu', 'steps/s cpu'], rows)
     text += (f'\n\nPADUAV: headless case 1 (200 Hz control, noise, delays, disturbance, rotor '
              f'lag on). RotorPy: hummingbird hover, RK45 solve_ivp per 1 ms step, SE3Control, '
-             f'IMU and mocap every step.\nTarget real-time factor >= 200: '
+             f'IMU and mocap every step. Same simulated time for both in the comparison: '
+             f'{res["compare_duration"]:g} s (RotorPy needs about 2-3 s of wall time per '
+             f'simulated second here; --compare-duration 25 compares the whole case).'
+             f'\nTarget real-time factor >= 200: '
              f'{"met" if res["target_met"] else "NOT met"} '
              f'(full run RTF {full["rtf_wall"]:.1f} wall, {full["rtf_cpu"]:.1f} CPU).')
     return text

@@ -16,6 +16,16 @@ REPO = os.path.dirname(BENCH_DIR)
 RESULTS_DIR = os.environ.get('PADUAV_BENCH_RESULTS', os.path.join(BENCH_DIR, 'results'))
 
 
+def private_domain_id():
+    """A ROS_DOMAIN_ID for one benchmark run: 215-230, away from the tests' 1-100.
+
+    Fast DDS uses UDP ports 7400 + 250 * domain + ...: for 215-230 they lie above Linux's
+    ephemeral range (32768-60999), so no ephemeral port can clash with them.
+    """
+    import random
+    return random.SystemRandom().randint(215, 230)
+
+
 def percentile(sorted_values, q):
     """The ``q``-quantile (0..1) of already sorted values, linear interpolation."""
     n = len(sorted_values)

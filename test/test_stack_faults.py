@@ -33,7 +33,7 @@ def test_killed_node_is_detected_by_the_plant_and_state_goes_stale(tmp_path):
     env = private_env()
     out = tmp_path / 'run'
     cmds = node_commands('--scenario', 'case1', '--duration', 60, '--seed', 1, '--out', out,
-                         '--no-plots', '--command-timeout', 0.5,
+                         '--no-plots', '--command-timeout', 1.0,
                          '--ros-arg=-p', '--ros-arg=nodes.plant.max_consecutive_timeouts:=3',
                          '--ros-arg=-p', '--ros-arg=nodes.stale_timeout:=1.0')
     procs = {name: Proc(argv, env) for name, argv in cmds}

@@ -45,7 +45,7 @@ def generate_launch_description():
                               description='singularity_free or baseline'),
         DeclareLaunchArgument('seed', default_value='0', description='noise seed'),
         DeclareLaunchArgument('duration', default_value='-1.0',
-                              description='simulated time [s]; < 0: the scenario\'s'),
+                              description="simulated time [s]; < 0: the scenario's"),
         DeclareLaunchArgument('out_dir', default_value='',
                               description='trajectory.csv, summary.json and plots here'),
         DeclareLaunchArgument('mode', default_value='lockstep',

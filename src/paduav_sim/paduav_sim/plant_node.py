@@ -136,6 +136,9 @@ PLANT_SPECS = [
               'time) is stale', 's', 0.0, 10.0, low_open=True),
     ParamSpec('nodes.plant.wait_for_graph', True, 'start only when every node of the stack '
               'is connected', read_only=True),
+    ParamSpec('nodes.plant.extra_subscribers', 0, "subscribers besides the stack's that every "
+              'topic must have before the start (1 with a recorder)', '', 0, 100,
+              read_only=True),
     ParamSpec('nodes.plant.startup_timeout', 60.0, 'wall time to wait for the graph before '
               'starting anyway (reported)', 's', 0.0, 3600.0, read_only=True),
     ParamSpec('nodes.plant.startup_settle', 0.5, 'wall time between the graph being complete '
@@ -265,11 +268,20 @@ class PlantNode(PaduavNode):
     def graph_missing(self):
         """Topics of :data:`GRAPH` that lack a publisher or subscriber (empty when ready)."""
         missing = []
+        extra = int(self.p('nodes.plant.extra_subscribers'))
         for topic, pubs, subs in GRAPH:
+            subs += extra
             n_pub = self.count_publishers(topic)
             n_sub = self.count_subscribers(topic)
             if n_pub < pubs or n_sub < subs:
                 missing.append(f'{topic} ({n_pub}/{pubs} pub, {n_sub}/{subs} sub)')
+        # the plant's own endpoints must also be matched (not only discovered)
+        for pub, need in ((self._pub_odom, 2), (self._pub_joints, 3), (self._pub_clock, 1),
+                          (self._pub_gt_odom, 0), (self._pub_gt_joints, 0)):
+            need += extra
+            if pub.get_subscription_count() < need:
+                missing.append(f'{pub.topic_name} matched by {pub.get_subscription_count()}/'
+                               f'{need}')
         return missing
 
     def _try_start(self):

@@ -109,6 +109,8 @@ def plant_ros_args(opts):
         args += ['-p', f'nodes.plant.out_dir:={os.path.abspath(opts.out)}']
     if opts.command_timeout is not None:
         args += ['-p', f'nodes.plant.command_timeout:={float(opts.command_timeout)!r}']
+    if opts.record:
+        args += ['-p', 'nodes.plant.extra_subscribers:=1']  # the recorder misses nothing
     return args
 
 
