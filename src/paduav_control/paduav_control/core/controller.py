@@ -16,6 +16,7 @@ returned. Saturation (thrust at T_max, torque at torque_max) is applied and repo
 """
 
 from dataclasses import dataclass, field
+from functools import cached_property
 import math
 
 import numpy as np
@@ -62,6 +63,101 @@ class ControlOutput:
     saturated: bool = False
     valid: bool = True
     t: float = 0.0
+
+
+class _StepOutput(ControlOutput):
+    """The :class:`ControlOutput` returned by :meth:`PaduavController.update`.
+
+    The commands and the flags are built in the step; the diagnostics (``setpoint``,
+    ``force_world``, ``force_nograv``, ``tau_body``, ``allocation``, ``xi_e``) are built from
+    the step's values on first access (then cached), so a caller that needs only the commands
+    does not pay for about 20 small numpy arrays per step. Every attribute has the type and
+    value it has in the eagerly built dataclass; ``dataclasses.fields``, ``repr`` and ``==``
+    work as for :class:`ControlOutput`.
+    """
+
+    def __init__(self, commands, attitude_jumps, thrust_saturated, torque_saturated, saturated,
+                 t, raw):
+        # the dataclass __init__ is bypassed on purpose: it would build the diagnostics
+        self.commands = commands
+        self.attitude_jumps = attitude_jumps
+        self.thrust_saturated = thrust_saturated
+        self.torque_saturated = torque_saturated
+        self.saturated = saturated
+        self.valid = True
+        self.t = t
+        self._raw = raw
+
+    @cached_property
+    def setpoint(self):
+        R0d, wd, wdd, F0, t_ref = self._raw[:5]
+        return AttitudeSetpoint(q_d=np.array(_mat_to_quat(R0d)), omega_d=np.array(wd),
+                                omega_dot_d=np.array(wdd), force_body=np.array(F0), t=t_ref)
+
+    @cached_property
+    def force_world(self):
+        return np.array(self._raw[5])
+
+    @cached_property
+    def force_nograv(self):
+        F, mg = self._raw[5], self._raw[6]
+        return np.array((F[0], F[1], F[2] + mg))
+
+    @cached_property
+    def tau_body(self):
+        return np.array(self._raw[7])
+
+    @cached_property
+    def xi_e(self):
+        return np.array(self._raw[8])
+
+    @cached_property
+    def allocation(self):
+        r = self._raw[9]
+        sat1, sat2 = r[10], r[11]
+        return ThrustAllocation(
+            thrust=np.array(r[0:2]), beta_d=np.array(r[2:4]), beta_dot_d=np.array(r[4:6]),
+            tau_x=np.array(r[6:8]), tau_z=np.array(r[8:10]), saturated=bool(sat1 or sat2),
+            saturated_each=(bool(sat1), bool(sat2)), thrust_unclipped=np.array(r[12:14]),
+            T_x=np.array(r[14:16]), T_z=np.array(r[16:18]))
+
+
+_F64 = np.dtype(np.float64)
+
+
+def _floats(x):
+    """The entries of a state/reference field as a list of Python floats (hot path).
+
+    A 1-D float64 array (the normal case) is read by one ``tolist()``, which gives exactly
+    ``float(x[i])``; anything else (a list, another dtype or shape) element by element as
+    ``float(x[i])``, so errors and values are those of the per-element reads.
+    """
+    if type(x) is np.ndarray and x.dtype is _F64 and x.ndim == 1:
+        return x.tolist()
+    return _FloatSeq(x)
+
+
+class _FloatSeq:
+    """``float(x[i])`` on indexing (the fallback of :func:`_floats`)."""
+
+    __slots__ = ('x',)
+
+    def __init__(self, x):
+        self.x = x
+
+    def __getitem__(self, i):
+        return float(self.x[i])
+
+
+def _command(i, T, b, bd, tx, ty, tz, sat, R0d, wd, stamp):
+    """SubplaneCommand of subplane ``i`` (q_d = R_0,d Ry(beta_d), omega_d in {S_i})."""
+    Ryb = _ry(b)
+    c, s = Ryb[0], Ryb[2]
+    # subplane angular velocity in {S_i}: Ry(beta)^T omega_d + beta_dot e2
+    wsub = (c * wd[0] - s * wd[2], wd[1] + bd, s * wd[0] + c * wd[2])
+    return SubplaneCommand(subplane=i, thrust=T, torque=np.array((tx, ty, tz)), beta_d=b,
+                           beta_dot_d=bd, q_d=np.array(_mat_to_quat(_mm(R0d, Ryb))),
+                           omega_d=np.array(wsub), saturated=bool(sat), t=stamp)
 
 
 def _clip(x, lim):
@@ -137,15 +233,19 @@ class PaduavController:
             A non-finite internal result (not expected).
         """
         try:
-            p = (float(state.p[0]), float(state.p[1]), float(state.p[2]))
-            v = (float(state.v[0]), float(state.v[1]), float(state.v[2]))
-            q = (float(state.q[0]), float(state.q[1]), float(state.q[2]), float(state.q[3]))
-            om = (float(state.omega[0]), float(state.omega[1]), float(state.omega[2]))
-            beta = (float(state.beta[0]), float(state.beta[1]))
-            bdot = (float(state.beta_dot[0]), float(state.beta_dot[1]))
-            pd = (float(ref.p[0]), float(ref.p[1]), float(ref.p[2]))
-            vd = (float(ref.v[0]), float(ref.v[1]), float(ref.v[2]))
-            ad = (float(ref.a[0]), float(ref.a[1]), float(ref.a[2]))
+            sp_, sv, sq, so, sb, sbd = (_floats(state.p), _floats(state.v), _floats(state.q),
+                                        _floats(state.omega), _floats(state.beta),
+                                        _floats(state.beta_dot))
+            rp, rv, ra = _floats(ref.p), _floats(ref.v), _floats(ref.a)
+            p = (sp_[0], sp_[1], sp_[2])
+            v = (sv[0], sv[1], sv[2])
+            q = (sq[0], sq[1], sq[2], sq[3])
+            om = (so[0], so[1], so[2])
+            beta = (sb[0], sb[1])
+            bdot = (sbd[0], sbd[1])
+            pd = (rp[0], rp[1], rp[2])
+            vd = (rv[0], rv[1], rv[2])
+            ad = (ra[0], ra[1], ra[2])
             theta, psi, dt = float(ref.theta), float(ref.psi), float(dt)
         except (TypeError, ValueError, IndexError) as exc:
             raise InvalidInput(f'malformed state or reference: {exc}') from exc
@@ -179,38 +279,20 @@ class PaduavController:
         torque_sat = s1x or s1y or s1z or s2x or s2y or s2z
         thrust_sat = sat1 or sat2
         wd = amem.omega_d
+        wdd = amem.omega_dot_d
         chk = (T1 + T2 + b1 + b2 + bd1 + bd2 + t1x + t1y + t1z + t2x + t2y + t2z + sum(R0d)
-               + sum(wd) + sum(amem.omega_dot_d) + sum(tau))
+               + sum(wd) + sum(wdd) + sum(tau))
         if chk - chk != 0.0:
             raise NumericalError('non-finite control output (internal error)')
 
         stamp = float(state.t)
-        cmds = []
-        for i, (Ti, bi, bdi, tx, ty, tz, si) in enumerate(
-                ((T1, b1, bd1, t1x, t1y, t1z, sat1), (T2, b2, bd2, t2x, t2y, t2z, sat2))):
-            Ryb = _ry(bi)
-            c, s = Ryb[0], Ryb[2]
-            # subplane angular velocity in {S_i}: Ry(beta)^T omega_d + beta_dot e2
-            wsub = (c * wd[0] - s * wd[2], wd[1] + bdi, s * wd[0] + c * wd[2])
-            cmds.append(SubplaneCommand(
-                subplane=i + 1, thrust=Ti, torque=np.array((tx, ty, tz)), beta_d=bi,
-                beta_dot_d=bdi, q_d=np.array(_mat_to_quat(_mm(R0d, Ryb))),
-                omega_d=np.array(wsub), saturated=bool(si), t=stamp))
-        alloc = ThrustAllocation(
-            thrust=np.array((T1, T2)), beta_d=np.array((b1, b2)), beta_dot_d=np.array((bd1, bd2)),
-            tau_x=np.array((r[6], r[7])), tau_z=np.array((r[8], r[9])),
-            saturated=bool(thrust_sat), saturated_each=(bool(sat1), bool(sat2)),
-            thrust_unclipped=np.array(r[12:14]), T_x=np.array(r[14:16]), T_z=np.array(r[16:18]))
-        setpoint = AttitudeSetpoint(q_d=np.array(_mat_to_quat(R0d)), omega_d=np.array(wd),
-                                    omega_dot_d=np.array(amem.omega_dot_d),
-                                    force_body=np.array(F0), t=float(ref.t))
-        mg = self.mass * self.allocator.gravity
-        out = ControlOutput(
-            commands=(cmds[0], cmds[1]), setpoint=setpoint, force_world=np.array(F),
-            force_nograv=np.array((F[0], F[1], F[2] + mg)), tau_body=np.array(tau),
-            allocation=alloc, xi_e=np.array(attmem.xi), attitude_jumps=attmem.jumps,
-            thrust_saturated=bool(thrust_sat), torque_saturated=bool(torque_sat),
-            saturated=bool(thrust_sat or torque_sat), valid=True, t=stamp)
+        cmds = (_command(1, T1, b1, bd1, t1x, t1y, t1z, sat1, R0d, wd, stamp),
+                _command(2, T2, b2, bd2, t2x, t2y, t2z, sat2, R0d, wd, stamp))
+        out = _StepOutput(
+            cmds, attmem.jumps, bool(thrust_sat), bool(torque_sat),
+            bool(thrust_sat or torque_sat), stamp,
+            (R0d, wd, wdd, F0, float(ref.t), F, self.mass * self.allocator.gravity, tau,
+             attmem.xi, r))
         # commit the memories only after a fully successful step
         self.alloc_memory, self.att_memory, self.thrust_memory = amem, attmem, tmem
         return out
