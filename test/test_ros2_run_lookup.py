@@ -58,7 +58,7 @@ def _ament_prefix(package):
     try:
         return packages.get_package_prefix(package)
     except packages.PackageNotFoundError:
-        pytest.skip(f'{package} is not in the ament index: build and source the workspace')
+        pytest.fail(f'{package} is not in the ament index: build and source the workspace')
 
 
 def installed_executables(package):
@@ -146,7 +146,7 @@ def test_config_is_installed_into_the_share_dir():
     try:
         share = packages.get_package_share_directory('paduav_control')
     except packages.PackageNotFoundError:
-        pytest.skip('paduav_control is not in the ament index: build and source the workspace')
+        pytest.fail('paduav_control is not in the ament index: build and source the workspace')
     repo_config = os.path.join(WS, 'config')
     for root, _, files in os.walk(repo_config):
         for name in files:

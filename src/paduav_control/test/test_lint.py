@@ -39,7 +39,7 @@ def _ruff_command():
 def test_ruff():
     command = _ruff_command()
     if command is None:
-        pytest.skip('ruff is not installed (scripts/setup installs it)')
+        pytest.fail('ruff is not installed: run scripts/setup (or scripts/test)')
     config = _find_config()
     assert config, f'no ruff.toml above {PACKAGE_DIR}'
     result = subprocess.run(

@@ -9,9 +9,10 @@ import math
 import numpy as np
 import pytest
 
-common = pytest.importorskip('paduav_control.nodes.common')
-if not common.HAVE_RCLPY:
-    pytest.skip('rclpy is not importable (source the workspace)', allow_module_level=True)
+from paduav_control.nodes import common  # noqa: I100
+
+if not common.HAVE_RCLPY:  # the official test path (scripts/test) always has rclpy
+    raise ImportError('rclpy is not importable: source install/setup.bash (scripts/test does)')
 
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402

@@ -91,6 +91,20 @@ def initial_state(scn):
                      beta_dot=np.asarray(ini.get('beta_dot', [0.0, 0.0]), dtype=float), t=0.0)
 
 
+_NAN2 = (math.nan, math.nan)
+_NAN3 = (math.nan, math.nan, math.nan)
+
+
+def _floats(x):
+    """A vector (array or sequence) as a list of Python floats (float64 values unchanged)."""
+    return x.tolist() if isinstance(x, np.ndarray) else [float(c) for c in x]
+
+
+def _finite(x):
+    """True when every entry of a sequence of floats is finite."""
+    return all(map(math.isfinite, x))
+
+
 def x_axis_error(R, theta, psi):
     """Angle [rad] between the body x axis and the reference one ``Rz(psi) Ry(theta) e1``."""
     ref = np.array([math.cos(psi) * math.cos(theta), math.sin(psi) * math.cos(theta),
@@ -162,21 +176,25 @@ def run(scn, controller='singularity_free', params=None, duration=None, seed=0, 
         s = world.true_state()
         R = so3.quat_to_matrix(s.q)
         T1, T2, tau1, tau2 = world.commanded  # as held by the plant (validated, clipped)
+        # the row is built from Python floats (no per-step numpy work); each value is the
+        # float64 the former np.concatenate row held, bit for bit
         if out is not None:
-            q_d = np.asarray(out.setpoint.q_d, dtype=float)
-            F = np.asarray(getattr(out, 'force_world', np.full(3, np.nan)), dtype=float)
-            tb = np.asarray(getattr(out, 'tau_body', np.full(3, np.nan)), dtype=float)
+            q_d = _floats(out.setpoint.q_d)
+            F = _floats(getattr(out, 'force_world', _NAN3))
+            tb = _floats(getattr(out, 'tau_body', _NAN3))
         else:
-            q_d = np.full(4, np.nan) if not rows else rows[-1][11:15]
-            F = tb = np.full(3, np.nan)
-        b_d = [c.beta_d for c in cmds] if cmds is not None else [np.nan, np.nan]
-        att = so3.geodesic_error(so3.quat_to_matrix(q_d), R) if np.all(np.isfinite(q_d)) \
-            else np.nan
-        perr = float(np.linalg.norm(s.p - ref.p))
-        rows.append(np.concatenate([
-            [t], s.p, ref.p, s.q, q_d, s.beta, b_d, [T1, T2], tau1, tau2, s.v, ref.v, s.omega,
-            s.beta_dot, [ref.theta, ref.psi], F, tb,
-            [att, x_axis_error(R, ref.theta, ref.psi), perr, float(valid)]]))
+            q_d = [math.nan] * 4 if not rows else rows[-1][11:15]
+            F = tb = _NAN3
+        b_d = [c.beta_d for c in cmds] if cmds is not None else _NAN2
+        sq = s.q.tolist()
+        att = so3.quat_geodesic_error(q_d, sq) if _finite(q_d) else math.nan
+        dp = s.p - ref.p
+        perr = math.sqrt(float(dp.dot(dp)))     # np.linalg.norm's own formula
+        rows.append((
+            t, *s.p.tolist(), *_floats(ref.p), *sq, *q_d, *s.beta.tolist(), *b_d, T1, T2,
+            *tau1.tolist(), *tau2.tolist(), *s.v.tolist(), *_floats(ref.v), *s.omega.tolist(),
+            *s.beta_dot.tolist(), ref.theta, ref.psi, *F, *tb,
+            att, x_axis_error(R, ref.theta, ref.psi), perr, float(valid)))
         if not world.is_finite():
             diverged, diverged_at, reason = True, t, 'non-finite state'
             break
@@ -188,7 +206,8 @@ def run(scn, controller='singularity_free', params=None, duration=None, seed=0, 
             diverged, diverged_at, reason = True, world.t, 'non-finite state'
             break
     wall = time.perf_counter() - wall0
-    table = {name: np.array([r[i] for r in rows]) for i, name in enumerate(COLUMNS)}
+    cols = np.array(rows, dtype=float).reshape(-1, len(COLUMNS)).T.copy()
+    table = {name: cols[i] for i, name in enumerate(COLUMNS)}
     summary = summarize(table, scn, controller, seed, ideal, duration, wall, world)
     summary.update(diverged=diverged, diverged_at=diverged_at, divergence_reason=reason,
                    controller_invalid_steps=invalid, controller_errors=errors)

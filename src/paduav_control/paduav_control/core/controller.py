@@ -149,15 +149,37 @@ class _FloatSeq:
         return float(self.x[i])
 
 
-def _command(i, T, b, bd, tx, ty, tz, sat, R0d, wd, stamp):
-    """SubplaneCommand of subplane ``i`` (q_d = R_0,d Ry(beta_d), omega_d in {S_i})."""
-    Ryb = _ry(b)
-    c, s = Ryb[0], Ryb[2]
-    # subplane angular velocity in {S_i}: Ry(beta)^T omega_d + beta_dot e2
-    wsub = (c * wd[0] - s * wd[2], wd[1] + bd, s * wd[0] + c * wd[2])
-    return SubplaneCommand(subplane=i, thrust=T, torque=np.array((tx, ty, tz)), beta_d=b,
-                           beta_dot_d=bd, q_d=np.array(_mat_to_quat(_mm(R0d, Ryb))),
-                           omega_d=np.array(wsub), saturated=bool(sat), t=stamp)
+class _Command(SubplaneCommand):
+    """The :class:`~paduav_control.core.types.SubplaneCommand` of one subplane in a step.
+
+    Thrust, torque, joint references, flag and stamp are set in the step; the attitude
+    references ``q_d = R_0,d Ry(beta_d)`` and ``omega_d`` (in {S_i}), which only the
+    attitude-level autopilot interfaces read, are computed on first access (then cached),
+    with the same arithmetic as when they were built in the step.
+    """
+
+    def __init__(self, i, T, b, bd, tx, ty, tz, sat, R0d, wd, stamp):
+        # the dataclass __init__ is bypassed on purpose: it would build q_d and omega_d
+        self.subplane = i
+        self.thrust = T
+        self.torque = np.array((tx, ty, tz))
+        self.beta_d = b
+        self.beta_dot_d = bd
+        self.saturated = bool(sat)
+        self.t = stamp
+        self._ref = (R0d, wd)
+
+    @cached_property
+    def q_d(self):
+        return np.array(_mat_to_quat(_mm(self._ref[0], _ry(self.beta_d))))
+
+    @cached_property
+    def omega_d(self):
+        wd = self._ref[1]
+        Ryb = _ry(self.beta_d)
+        c, s = Ryb[0], Ryb[2]
+        # subplane angular velocity in {S_i}: Ry(beta)^T omega_d + beta_dot e2
+        return np.array((c * wd[0] - s * wd[2], wd[1] + self.beta_dot_d, s * wd[0] + c * wd[2]))
 
 
 def _clip(x, lim):
@@ -286,8 +308,8 @@ class PaduavController:
             raise NumericalError('non-finite control output (internal error)')
 
         stamp = float(state.t)
-        cmds = (_command(1, T1, b1, bd1, t1x, t1y, t1z, sat1, R0d, wd, stamp),
-                _command(2, T2, b2, bd2, t2x, t2y, t2z, sat2, R0d, wd, stamp))
+        cmds = (_Command(1, T1, b1, bd1, t1x, t1y, t1z, sat1, R0d, wd, stamp),
+                _Command(2, T2, b2, bd2, t2x, t2y, t2z, sat2, R0d, wd, stamp))
         out = _StepOutput(
             cmds, attmem.jumps, bool(thrust_sat), bool(torque_sat),
             bool(thrust_sat or torque_sat), stamp,

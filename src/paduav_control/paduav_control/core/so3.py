@@ -312,8 +312,21 @@ def matrix_to_euler_zyx(R):
     return phi, theta, psi
 
 
-def geodesic_error(Ra, Rb):
-    """Geodesic distance ``|log(Ra^T Rb)|`` in [0, pi] [rad] between two rotations (3,3)."""
-    r = _mtm(_flat(Ra), _flat(Rb))
+def quat_geodesic_error(qa, qb):
+    """:func:`geodesic_error` of two quaternions (x, y, z, w) [rad], on floats (no arrays).
+
+    Equal, bit for bit, to ``geodesic_error(quat_to_matrix(qa), quat_to_matrix(qb))``.
+    """
+    return _geodesic(_quat_to_mat(tuple(float(c) for c in qa)),
+                     _quat_to_mat(tuple(float(c) for c in qb)))
+
+
+def _geodesic(ra, rb):
+    r = _mtm(ra, rb)
     s = 0.5 * math.sqrt((r[7] - r[5]) ** 2 + (r[2] - r[6]) ** 2 + (r[3] - r[1]) ** 2)
     return math.atan2(s, 0.5 * (r[0] + r[4] + r[8] - 1.0))
+
+
+def geodesic_error(Ra, Rb):
+    """Geodesic distance ``|log(Ra^T Rb)|`` in [0, pi] [rad] between two rotations (3,3)."""
+    return _geodesic(_flat(Ra), _flat(Rb))

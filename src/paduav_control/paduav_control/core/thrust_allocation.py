@@ -123,10 +123,19 @@ def _newton_bracket(lo, hi, t, F, a, b, p1, p2, reg, half):
             lo = t
         else:
             break
-        tn = t - g / h if h > 0.0 else 0.5 * (lo + hi)
-        if not lo < tn < hi:
-            tn = 0.5 * (lo + hi)
         tol = 1e-10 * (1.0 + abs(t))
+        if h > 0.0:
+            tn = t - g / h
+            # converged: a Newton step below the tolerance ends the search even when it does
+            # not move t (g / h below one ulp of t, t then being a bracket end); bisecting
+            # from there would only shrink the bracket onto the same root (up to ~35 steps)
+            if abs(tn - t) <= tol and lo <= tn <= hi:
+                t = tn
+                break
+            if not lo < tn < hi:
+                tn = 0.5 * (lo + hi)
+        else:
+            tn = 0.5 * (lo + hi)
         if abs(tn - t) <= tol or hi - lo <= tol:
             t = tn
             break

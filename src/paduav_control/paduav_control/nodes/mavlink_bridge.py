@@ -21,6 +21,7 @@ All MAVLink work runs in the bridge's own I/O thread (``paduav_control.bridge``)
 steady (wall) time whatever ``use_sim_time`` says: the autopilots run in real time.
 """
 
+from concurrent.futures import ThreadPoolExecutor
 import math
 import os
 import sys
@@ -31,7 +32,13 @@ import numpy as np
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import (
+    ConditionReachedException,
+    ExternalShutdownException,
+    ShutdownException,
+    SingleThreadedExecutor,
+    TimeoutException,
+)
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import BatteryState, JointState
@@ -307,6 +314,60 @@ class MavlinkBridgeNode(Node):
         self.bridge.stop()
 
 
+class BridgeExecutor(SingleThreadedExecutor):
+    """One thread for the data path, worker threads for the blocking services.
+
+    Every callback (command and odometry subscriptions, status and diagnostics timers,
+    parameter services) runs in the spinning thread, as with a
+    :class:`~rclpy.executors.SingleThreadedExecutor`: no thread pool hand-off and no lock
+    contention per 250 Hz command. The callbacks of ``blocking_group`` (the node's
+    ``~/arm``, ``~/disarm``, ``~/set_offboard``, which wait up to seconds for the
+    autopilots) run in a pool of ``service_threads`` workers instead, so they never stall
+    the data path and a ``~/disarm`` is never queued behind a pending ``~/arm``.
+
+    Parameters
+    ----------
+    blocking_group : rclpy.callback_groups.CallbackGroup
+        The group whose callbacks may block (a ``ReentrantCallbackGroup``).
+    service_threads : int
+        Worker threads for those callbacks.
+    **kwargs
+        Passed to :class:`~rclpy.executors.SingleThreadedExecutor` (``context``).
+    """
+
+    def __init__(self, blocking_group, service_threads=3, **kwargs):
+        super().__init__(**kwargs)
+        self._blocking_group = blocking_group
+        self._pool = ThreadPoolExecutor(max_workers=service_threads,
+                                        thread_name_prefix='bridge-service')
+        self._pending = []
+
+    def _spin_once_impl(self, timeout_sec=None, wait_condition=lambda: False):
+        try:
+            handler, entity, _ = self.wait_for_ready_callbacks(timeout_sec, None,
+                                                               wait_condition)
+        except (ShutdownException, TimeoutException, ConditionReachedException):
+            pass
+        else:
+            if getattr(entity, 'callback_group', None) is self._blocking_group:
+                self._pool.submit(handler)
+                self._pending.append(handler)
+            else:
+                handler()
+                if handler.exception() is not None:
+                    raise handler.exception()
+        for task in self._pending[:]:
+            if task.done():
+                self._pending.remove(task)
+                task.result()   # raise any exception of a service callback here
+
+    def shutdown(self, timeout_sec=None):
+        """Shut the executor down, then its service workers (waits for running ones)."""
+        ok = super().shutdown(timeout_sec)
+        self._pool.shutdown(wait=True)
+        return ok
+
+
 HELP = """usage: ros2 run paduav_control mavlink_bridge [--ros-args -p config_file:=PATH ...]
 
 MAVLink 2 bridge: streams each subplane's SubplaneCommand to its PX4 or ArduPilot autopilot
@@ -328,7 +389,7 @@ def main(args=None):
     code = 0
     try:
         node = MavlinkBridgeNode()
-        executor = MultiThreadedExecutor(num_threads=4)
+        executor = BridgeExecutor(node.service_group)
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
