@@ -222,7 +222,7 @@ class SimWorld:
 
     def is_finite(self):
         """False once the state has a NaN or Inf."""
-        return all(math.isfinite(x) for x in self._p + self._R + self._beta + self._zeta)
+        return all(map(math.isfinite, self._p + self._R + self._beta + self._zeta))
 
     def energy(self):
         """Total mechanical energy [J] of the true state."""

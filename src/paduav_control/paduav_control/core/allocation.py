@@ -232,7 +232,9 @@ class _AllocatorBase:
             omd = _clip_norm((omd[0] + al * (rawd[0] - omd[0]), omd[1] + al * (rawd[1] - omd[1]),
                               omd[2] + al * (rawd[2] - omd[2])), self.omega_dot_d_max)
             om = om_new
-        return R0d, F0, mem._replace(R_prev=R0d, omega_d=om, omega_dot_d=omd)
+        # AllocationMemory(...) rather than mem._replace(...): same fields, half the cost
+        return R0d, F0, AllocationMemory(mem.z3, R0d, om, omd, mem.phibar, mem.roll,
+                                         mem.z3_lag, mem.zero_force)
 
     def update(self, F_ext_d, ref, memory, dt):
         """Allocate the desired force to (R_0,d, F0) and the attitude feed-forward.
@@ -286,8 +288,8 @@ class FlatnessAllocator(_AllocatorBase):
         step = None if memory.R_prev is None or dt <= 0.0 else self.z3_rate_max * dt
         R0d, F0, z3, phibar, lag, zero_force = _singularity_free(
             F, theta, psi, memory.z3, self.force_eps, step)
-        return R0d, F0, memory._replace(z3=z3, phibar=phibar, z3_lag=lag,
-                                        zero_force=zero_force)
+        return R0d, F0, AllocationMemory(z3, memory.R_prev, memory.omega_d, memory.omega_dot_d,
+                                         phibar, memory.roll, lag, zero_force)
 
 
 class BaselineAllocator(_AllocatorBase):
@@ -298,4 +300,6 @@ class BaselineAllocator(_AllocatorBase):
 
     def _solve(self, F, theta, psi, memory, dt):
         R0d, F0, phi = _baseline(F, theta, psi)
-        return R0d, F0, memory._replace(roll=phi)
+        return R0d, F0, AllocationMemory(memory.z3, memory.R_prev, memory.omega_d,
+                                         memory.omega_dot_d, memory.phibar, phi,
+                                         memory.z3_lag, memory.zero_force)

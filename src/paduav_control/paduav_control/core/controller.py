@@ -48,6 +48,13 @@ class ControlOutput:
     thrust_saturated, torque_saturated, saturated : bool
     valid : bool, always True for a returned output (invalid inputs raise)
     t : float, state time stamp [s]
+
+    Notes
+    -----
+    :meth:`PaduavController.update` returns a subclass that builds ``setpoint``,
+    ``force_world``, ``force_nograv``, ``tau_body``, ``allocation``, ``xi_e`` and the
+    commands' ``q_d`` / ``omega_d`` on first access (same types and values, cached), so
+    the hot path pays only for what its caller reads.
     """
 
     commands: tuple = ()

@@ -103,8 +103,10 @@ def _cost(t, F, a, b, p1, p2, w):
 
 def _grad(t, F, a, b, p1, p2, reg, half):
     """J'(t)/2 and J''(t)/2 of the regular (smooth) case."""
-    _, e1, e2 = _cost(t, F, a, b, p1, p2, reg)
+    # the angle errors of _cost, inlined (hot path)
     s = F - t
+    e1 = (math.atan2(t, a) - p1 + _PI) % _TWO_PI - _PI
+    e2 = (math.atan2(s, b) - p2 + _PI) % _TWO_PI - _PI
     r1 = t * t + a * a + 1e-18     # [N^2]; guards T_i = 0 exactly
     r2 = s * s + b * b + 1e-18
     g = e1 * a / r1 - e2 * b / r2 + reg * (t - half)

@@ -19,6 +19,8 @@ Parameters
 
 All MAVLink work runs in the bridge's own I/O thread (``paduav_control.bridge``); timing is
 steady (wall) time whatever ``use_sim_time`` says: the autopilots run in real time.
+``main()`` spins the node with :class:`BridgeExecutor`: subscriptions and timers in one thread,
+the blocking services in worker threads.
 """
 
 from concurrent.futures import ThreadPoolExecutor
