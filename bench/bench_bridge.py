@@ -44,7 +44,7 @@ def proc_cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / ticks
 
 
-def run(seconds, rate, executor='multi', warmup=1.5):
+def run(seconds, rate, executor='shipped', warmup=1.5):
     work = tempfile.mkdtemp(prefix='paduav-bench-bridge-')
     domain = common.private_domain_id()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1')
@@ -192,8 +192,8 @@ def analyse(stamps, window):
     return out
 
 
-LABELS = {'multi': 'as shipped: MultiThreadedExecutor(4)',
-          'events': 'experiment: EventsExecutor', 'single': 'experiment: SingleThreadedExecutor'}
+LABELS = {'shipped': "as shipped (main()'s executor)", 'multi': 'MultiThreadedExecutor(4)',
+          'events': 'EventsExecutor (experiment)'}
 
 
 def render(all_res):
@@ -240,8 +240,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--seconds', type=float, default=8.0, help='measurement window [s]')
     ap.add_argument('--rate', type=float, default=250.0, help='command and stream rate [Hz]')
-    ap.add_argument('--executors', default='multi,events',
-                    help='comma list of multi (as shipped), events, single')
+    ap.add_argument('--executors', default='shipped,multi,events',
+                    help="comma list of shipped (main()'s executor), multi, events")
     args = ap.parse_args(argv)
     runs = [run(args.seconds, args.rate, ex) for ex in args.executors.split(',') if ex]
     res = {'runs': runs}

@@ -1,8 +1,9 @@
 """The MAVLink bridge node, unchanged, with two timestamps added from outside (bench only).
 
-Runs ``paduav_control.nodes.mavlink_bridge`` as its ``main()`` does (its node class, a
-``MultiThreadedExecutor`` with 4 threads; ``--executor events|single`` swaps in a one-thread
-executor, an experiment), after wrapping two methods at class level:
+Runs ``paduav_control.nodes.mavlink_bridge`` as its ``main()`` does (its node class and its
+``BridgeExecutor``; ``--executor multi|events`` swaps in a ``MultiThreadedExecutor(4)``, the
+earlier ``main()``, or an ``EventsExecutor``, for comparison), after wrapping two methods at
+class level:
 
 - ``MavlinkBridgeNode._on_command``: CLOCK_MONOTONIC when a ROS command reaches the node's
   subscription callback (before any conversion);
@@ -30,9 +31,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--out', required=True)
     ap.add_argument('--ports', required=True)
-    ap.add_argument('--executor', default='multi', choices=('multi', 'events', 'single'),
-                    help="multi: the node's own MultiThreadedExecutor(4) (as shipped); "
-                         'events / single: an experiment with a one-thread executor')
+    ap.add_argument('--executor', default='shipped', choices=('shipped', 'multi', 'events'),
+                    help="shipped: the executor of the node's main() (BridgeExecutor); "
+                         'multi: MultiThreadedExecutor(4), the earlier main(); '
+                         'events: an EventsExecutor (experiment)')
     args = ap.parse_args(argv)
 
     import rclpy
@@ -74,9 +76,8 @@ def main(argv=None):
     if args.executor == 'events':
         from rclpy.experimental import EventsExecutor
         executor = EventsExecutor()
-    elif args.executor == 'single':
-        from rclpy.executors import SingleThreadedExecutor
-        executor = SingleThreadedExecutor()
+    elif args.executor == 'shipped' and hasattr(mb, 'BridgeExecutor'):
+        executor = mb.BridgeExecutor(node.service_group)
     else:
         executor = MultiThreadedExecutor(num_threads=4)
     executor.add_node(node)
