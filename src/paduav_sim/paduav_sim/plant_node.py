@@ -350,12 +350,10 @@ class PlantNode(PaduavNode):
 
     # ---------------------------------------------------------------- inputs
     def _on_command(self, i, msg):
-        try:
-            ns, cmd = msg_to_command(msg, i)
-        except Rejected as exc:
-            self.reject(f'command{i}', exc)
+        got = self.accept(f'command{i}', msg_to_command, msg, i)
+        if got is None:
             return
-        self.seen(f'command{i}')
+        ns, cmd = got
         self.latest[i] = (ns, cmd)
         self.last_valid[i] = cmd
         if self.mode != 'lockstep':
@@ -375,28 +373,19 @@ class PlantNode(PaduavNode):
             self._step(self.fresh[1], self.fresh[2], True)
 
     def _on_reference(self, msg):
-        try:
-            ns, ref = msg_to_reference(msg)
-        except Rejected as exc:
-            self.reject('reference', exc)
-            return
-        self.refs[ns] = ref
+        got = self.accept('reference', msg_to_reference, msg, mark_seen=False)
+        if got is not None:
+            self.refs[got[0]] = got[1]
 
     def _on_setpoint(self, msg):
-        try:
-            ns, sp = msg_to_setpoint(msg)
-        except Rejected as exc:
-            self.reject('attitude_setpoint', exc)
-            return
-        self.setpoints[ns] = sp.q_d
+        got = self.accept('attitude_setpoint', msg_to_setpoint, msg, mark_seen=False)
+        if got is not None:
+            self.setpoints[got[0]] = got[1].q_d
 
     def _on_force(self, msg):
-        try:
-            ns, force, _ = msg_to_wrench(msg)
-        except Rejected as exc:
-            self.reject('force_command', exc)
-            return
-        self.forces[ns] = force
+        got = self.accept('force_command', msg_to_wrench, msg, mark_seen=False)
+        if got is not None:
+            self.forces[got[0]] = got[1]
 
     def _on_body_wrench(self, msg):
         try:

@@ -36,7 +36,6 @@ from paduav_control.nodes.common import (
     odom_to_state,
     PaduavNode,
     ParamSpec,
-    Rejected,
     run_single,
     StampSynchronizer,
     TOPICS,
@@ -106,37 +105,26 @@ class AttitudeControllerNode(PaduavNode):
         self._alloc_memory = None  # seeded with the measured (delayed) beta on the first step
 
     def _on_setpoint(self, msg):
-        try:
-            ns, sp = msg_to_setpoint(msg)
-        except Rejected as exc:
-            self.reject('attitude_setpoint', exc)
-            return
-        self.seen('attitude_setpoint')
-        if not self._sync.add('setpoint', ns, sp):
-            self.count('attitude_setpoint.late')
+        got = self.accept('attitude_setpoint', msg_to_setpoint, msg)
+        if got is not None:
+            self.offer(self._sync, 'setpoint', got[0], got[1], 'attitude_setpoint')
 
     def _on_odom(self, msg):
-        try:
-            ns, state = odom_to_state(msg)
-        except Rejected as exc:
-            self.reject('odom', exc)
+        got = self.accept('odom', odom_to_state, msg)
+        if got is None:
             return
-        self.seen('odom')
+        ns, state = got
         self._att.push(ns, state.q)
         self._rate.push(ns, state.omega)
-        if not self._sync.add('odom', ns, None):
-            self.count('odom.late')
+        self.offer(self._sync, 'odom', ns, None)
 
     def _on_joints(self, msg):
-        try:
-            ns, beta, _ = joint_state_to_arrays(msg)
-        except Rejected as exc:
-            self.reject('joint_states', exc)
+        got = self.accept('joint_states', joint_state_to_arrays, msg)
+        if got is None:
             return
-        self.seen('joint_states')
+        ns, beta, _ = got
         self._beta.push(ns, beta)
-        if not self._sync.add('joint_states', ns, None):
-            self.count('joint_states.late')
+        self.offer(self._sync, 'joint_states', ns, None)
 
     def _fire(self, ns, inputs):
         if self.take_reconfigure():

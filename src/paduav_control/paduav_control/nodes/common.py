@@ -773,6 +773,31 @@ class PaduavNode(Node):
         self.get_logger().warn(f'rejected message on {name}: {exc}',
                                throttle_duration_sec=1.0)
 
+    def accept(self, name, convert, msg, *args, mark_seen=True):
+        """Convert ``msg`` of input ``name`` with ``convert(msg, *args)``.
+
+        A :class:`Rejected` message is counted and logged (:meth:`reject`) and gives None;
+        otherwise the input is marked alive (:meth:`seen`, unless ``mark_seen`` is False) and
+        the converted value is returned.
+        """
+        try:
+            value = convert(msg, *args)
+        except Rejected as exc:
+            self.reject(name, exc)
+            return None
+        if mark_seen:
+            self.seen(name)
+        return value
+
+    def offer(self, sync, key, ns, value, name=None):
+        """Hand ``value`` stamped ``ns`` to ``sync`` (a :class:`StampSynchronizer`) as ``key``.
+
+        An input the synchroniser refuses (older than the pending stamps) is counted as
+        ``<name>.late`` (``name`` defaults to ``key``).
+        """
+        if not sync.add(key, ns, value):
+            self.count(f'{name or key}.late')
+
     def set_status(self, level, message):
         """Set the node's diagnostic level (0 OK, 1 WARN, 2 ERROR) and message."""
         self._status_level = int(level)

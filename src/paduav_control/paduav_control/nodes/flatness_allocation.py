@@ -21,7 +21,6 @@ from paduav_control.nodes.common import (
     ns_to_sec,
     PaduavNode,
     ParamSpec,
-    Rejected,
     run_single,
     setpoint_to_msg,
     StampSynchronizer,
@@ -66,24 +65,14 @@ class FlatnessAllocationNode(PaduavNode):
         self.get_logger().info(f'allocation: {self.p("nodes.controller")}')
 
     def _on_force(self, msg):
-        try:
-            ns, force, _ = msg_to_wrench(msg)
-        except Rejected as exc:
-            self.reject('force_command', exc)
-            return
-        self.seen('force_command')
-        if not self._sync.add('force', ns, force):
-            self.count('force_command.late')
+        got = self.accept('force_command', msg_to_wrench, msg)
+        if got is not None:
+            self.offer(self._sync, 'force', got[0], got[1], 'force_command')
 
     def _on_reference(self, msg):
-        try:
-            ns, ref = msg_to_reference(msg)
-        except Rejected as exc:
-            self.reject('reference', exc)
-            return
-        self.seen('reference')
-        if not self._sync.add('reference', ns, ref):
-            self.count('reference.late')
+        got = self.accept('reference', msg_to_reference, msg)
+        if got is not None:
+            self.offer(self._sync, 'reference', got[0], got[1])
 
     def _fire(self, ns, inputs):
         if self.take_reconfigure():

@@ -22,7 +22,6 @@ from paduav_control.nodes.common import (
     msg_to_command,
     PaduavNode,
     ParamSpec,
-    Rejected,
     run_single,
     StampSynchronizer,
     TOPICS,
@@ -66,26 +65,18 @@ class JointTrackerNode(PaduavNode):
         self._tau_y_max = float(chain.torque_max[1])
 
     def _on_allocation(self, msg):
-        try:
-            ns, cmd = msg_to_command(msg, self.subplane)
-        except Rejected as exc:
-            self.reject('allocation', exc)
-            return
-        self.seen('allocation')
-        if not self._sync.add('allocation', ns, cmd):
-            self.count('allocation.late')
+        got = self.accept('allocation', msg_to_command, msg, self.subplane)
+        if got is not None:
+            self.offer(self._sync, 'allocation', got[0], got[1])
 
     def _on_joints(self, msg):
-        try:
-            ns, beta, beta_dot = joint_state_to_arrays(msg)
-        except Rejected as exc:
-            self.reject('joint_states', exc)
+        got = self.accept('joint_states', joint_state_to_arrays, msg)
+        if got is None:
             return
-        self.seen('joint_states')
+        ns, beta, beta_dot = got
         self._angle.push(ns, float(beta[self._index]))
         self._rate.push(ns, float(beta_dot[self._index]))
-        if not self._sync.add('joint_states', ns, None):
-            self.count('joint_states.late')
+        self.offer(self._sync, 'joint_states', ns, None)
 
     def _fire(self, ns, inputs):
         if self.take_reconfigure():

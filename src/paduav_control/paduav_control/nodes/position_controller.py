@@ -19,7 +19,6 @@ from paduav_control.nodes.common import (
     msg_to_reference,
     odom_to_state,
     PaduavNode,
-    Rejected,
     run_single,
     StampSynchronizer,
     TOPICS,
@@ -56,26 +55,18 @@ class PositionControllerNode(PaduavNode):
         self._ctrl = self.core_chain().position
 
     def _on_odom(self, msg):
-        try:
-            ns, state = odom_to_state(msg)
-        except Rejected as exc:
-            self.reject('odom', exc)
+        got = self.accept('odom', odom_to_state, msg)
+        if got is None:
             return
-        self.seen('odom')
+        ns, state = got
         self._pos.push(ns, state.p)
         self._vel.push(ns, state.v)
-        if not self._sync.add('odom', ns, None):
-            self.count('odom.late')
+        self.offer(self._sync, 'odom', ns, None)
 
     def _on_reference(self, msg):
-        try:
-            ns, ref = msg_to_reference(msg)
-        except Rejected as exc:
-            self.reject('reference', exc)
-            return
-        self.seen('reference')
-        if not self._sync.add('reference', ns, ref):
-            self.count('reference.late')
+        got = self.accept('reference', msg_to_reference, msg)
+        if got is not None:
+            self.offer(self._sync, 'reference', got[0], got[1])
 
     def _fire(self, ns, inputs):
         if self.take_reconfigure():

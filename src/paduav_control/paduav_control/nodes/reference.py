@@ -26,7 +26,6 @@ from paduav_control.nodes.common import (
     PaduavNode,
     ParamSpec,
     reference_to_msg,
-    Rejected,
     run_single,
     stamp_to_ns,
     TOPICS,
@@ -111,13 +110,10 @@ class ReferenceNode(PaduavNode):
             self._trajectory = hold
 
     def _on_relay(self, msg):
-        try:
-            _, ref = msg_to_reference(msg)
-        except Rejected as exc:
-            self.reject('reference_in', exc)
-            return
-        self.count('reference_in.received')
-        self._relayed = ref
+        got = self.accept('reference_in', msg_to_reference, msg, mark_seen=False)
+        if got is not None:
+            self.count('reference_in.received')
+            self._relayed = got[1]
 
     def _on_clock(self, msg):
         if self.take_reconfigure():
