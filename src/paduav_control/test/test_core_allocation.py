@@ -58,7 +58,7 @@ def test_round_trip_vectorised_1e4_random_attitudes_and_forces():
         check_round_trip(F[i], theta[i], psi[i])
 
 
-@settings(max_examples=400, deadline=None, database=None)
+@settings(max_examples=10000, deadline=None, database=None)  # >= 1e4 (issue 3)
 @given(theta=st.one_of(st.floats(-4.0, 4.0),
                        st.floats(math.pi / 2 - 1e-6, math.pi / 2 + 1e-6),
                        st.floats(-math.pi / 2 - 1e-6, -math.pi / 2 + 1e-6)),
