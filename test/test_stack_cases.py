@@ -26,6 +26,9 @@ def test_case_lockstep_matches_headless(tmp_path, scenario, seed):
     code, text = run_stack('--scenario', scenario, '--duration', DURATION, '--seed', seed,
                            '--out', out, '--no-plots')
     assert code == 0, text[-4000:]
+    # a normal end is announced: no node reports its inputs stale while the plant writes
+    assert text.count('the plant finished its run') >= 6, text[-4000:]
+    assert 'is stale' not in text, text[-4000:]
     summary, table = read_outputs(out)
     ref_summary, ref_table = headless(scenario, DURATION, seed)
 

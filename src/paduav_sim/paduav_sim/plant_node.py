@@ -54,6 +54,7 @@ from paduav_control.nodes.common import (
     PaduavNode,
     ParamSpec,
     Rejected,
+    run_status_qos,
     sec_to_ns,
     spin_nodes,
     state_to_odom,
@@ -218,6 +219,8 @@ class PlantNode(PaduavNode):
         self._pub_gt_joints = self.create_publisher(JointState, TOPICS['ground_truth_joints'],
                                                     qos)
         self._pub_clock = self.create_publisher(ClockMsg, TOPICS['clock'], qos)
+        self._pub_finished = self.create_publisher(ClockMsg, TOPICS['run_finished'],
+                                                   run_status_qos())
         for i in (1, 2):
             self.create_subscription(SubplaneCommandMsg, TOPICS['command'].format(i=i),
                                      lambda msg, i=i: self._on_command(i, msg), qos)
@@ -524,6 +527,10 @@ class PlantNode(PaduavNode):
         self.waiting = False
         self.wall_end = time.monotonic()
         self.get_logger().info(f'run finished at t = {self.world.t:.3f} s after {self.k} steps')
+        if not self.aborted:  # an aborted run is a fault: let the others report it stale
+            done = ClockMsg()
+            done.clock = ns_to_stamp(sec_to_ns(self.world.t))
+            self._pub_finished.publish(done)
         self._drain_timer = self.create_timer(DRAIN_TIME, self._finish_now, clock=steady_clock())
 
     def _finish_now(self):

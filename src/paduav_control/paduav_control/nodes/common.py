@@ -37,6 +37,7 @@ try:  # ROS pieces are imported lazily so the pure helpers stay testable without
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock as ClockMsg
     HAVE_RCLPY = True
 except ImportError:  # pragma: no cover - exercised only without a ROS environment
     HAVE_RCLPY = False
@@ -62,6 +63,7 @@ TOPICS = {
     'ground_truth_odom': '/paduav/sim/ground_truth/odom',
     'ground_truth_joints': '/paduav/sim/ground_truth/joint_states',
     'diagnostics': '/diagnostics',
+    'run_finished': '/paduav/sim/run_finished',
 }
 
 QOS_DEPTH = 10
@@ -78,6 +80,13 @@ def data_qos(depth=QOS_DEPTH):
     """
     return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
                       history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
+
+
+def run_status_qos():
+    """QoS of ``/paduav/sim/run_finished``: RELIABLE, TRANSIENT_LOCAL (latched), depth 1."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 # --------------------------------------------------------------------------------------------
@@ -681,6 +690,18 @@ class PaduavNode(Node):
                                                data_qos())
         self._diag_timer = self.create_timer(self.p('nodes.diagnostics_period'),
                                              self.publish_diagnostics, clock=steady_clock())
+        # The plant announces the end of its run (latched): silent inputs are then expected,
+        # not stale. A plant that dies without announcing it still makes them stale.
+        self.run_finished_at = None
+        self.create_subscription(ClockMsg, TOPICS['run_finished'], self._on_run_finished,
+                                 run_status_qos())
+
+    def _on_run_finished(self, msg):
+        if self.run_finished_at is None:
+            self.run_finished_at = stamp_to_ns(msg.clock) / NS_PER_S
+            self.get_logger().info(f'the plant finished its run at t = '
+                                   f'{self.run_finished_at:.3f} s: inputs are no longer '
+                                   'watched for staleness')
 
     # parameters -----------------------------------------------------------------------------
     def _on_set_parameters(self, params):
@@ -809,6 +830,8 @@ class PaduavNode(Node):
         An input that never delivered anything yet is only "waiting" (see
         :meth:`waiting_inputs`), not stale: start-up order is not a fault.
         """
+        if self.run_finished_at is not None:
+            return []
         now = time.monotonic()
         default = self.p('nodes.stale_timeout')
         stale = []
