@@ -5,6 +5,7 @@ running node refuses a bad value set through its parameter service (what ``ros2 
 calls) with a reason that names it, accepts a good one, and refuses read-only ones.
 """
 
+import subprocess
 import sys
 
 from stack_support import CONFIG, private_env, Probe, Proc, require_ros
@@ -55,3 +56,16 @@ def test_running_node_validates_parameter_changes():
     finally:
         probe.close()
         proc.kill()
+
+
+def test_malformed_params_file_is_one_clear_error(tmp_path):
+    """A params file rcl cannot parse stops the node with exit 2 and the reason, no traceback."""
+    require_ros()
+    bad = tmp_path / 'malformed.yaml'
+    bad.write_text('a: [\n')
+    proc = subprocess.run(
+        [sys.executable, '-m', 'paduav_control.nodes.position_controller', '--ros-args',
+         '--params-file', str(bad)],
+        env=private_env(), capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2, proc.stderr
+    assert 'error: cannot start the node' in proc.stderr and 'Traceback' not in proc.stderr

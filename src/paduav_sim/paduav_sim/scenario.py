@@ -69,8 +69,11 @@ def load_scenario(name_or_path, directory=None):
         path = os.path.join(directory or scenario_dir(), f'{name_or_path}.yaml')
     if not os.path.isfile(path):
         raise FileNotFoundError(f'scenario {name_or_path!r} not found (looked for {path})')
-    with open(path, 'r', encoding='utf-8') as stream:
-        doc = yaml.safe_load(stream)
+    try:
+        with open(path, 'r', encoding='utf-8') as stream:
+            doc = yaml.safe_load(stream)
+    except yaml.YAMLError as exc:
+        raise ValueError(f'{path}: malformed YAML: {exc}') from exc
     if not isinstance(doc, dict):
         raise ValueError(f'{path}: expected a mapping')
     doc = convert_degrees(doc)
@@ -314,8 +317,14 @@ def main(argv=None):
                         help='exit with status 1 when the run diverged')
     parser.add_argument('--out', required=True, help='output directory')
     args = parser.parse_args(argv)
-    params = load_params(args.config)
-    scn = load_scenario(args.scenario, args.scenario_dir)
+    try:  # a bad configuration is reported in one line (exit 2), not as a traceback
+        params = load_params(args.config)
+        scn = load_scenario(args.scenario, args.scenario_dir)
+        refgen.from_config(scn.get('reference', {}))
+        initial_state(scn)
+    except (OSError, KeyError, TypeError, ValueError) as exc:   # ParamsError is a ValueError
+        print(f'scenario: error: {exc}', file=sys.stderr)
+        return 2
     summary, _ = run(scn, args.controller, params, args.duration, args.seed, args.ideal,
                      args.out, plots=not args.no_plots)
     keys = ('scenario', 'controller', 'duration_simulated', 'diverged', 'diverged_at',

@@ -147,3 +147,26 @@ def test_hover_at_the_allocation_hover_thrust(params):
     np.testing.assert_allclose(tab['T2'], hover, rtol=1e-9)
     assert s['max_position_error'] < 1e-9
     np.testing.assert_allclose(tab['beta1'], 0.0, atol=1e-9)
+
+
+def test_bad_configuration_is_one_clear_error(tmp_path, capsys):
+    """A malformed or out-of-range YAML, or an unknown scenario, exits 2 with the reason."""
+    bad_value = tmp_path / 'bad_value.yaml'
+    bad_value.write_text('/**:\n  ros__parameters:\n    vehicle: {mass_body: -3.0}\n')
+    malformed = tmp_path / 'malformed.yaml'
+    malformed.write_text('a: [\n')
+    bad_scenario = tmp_path / 'bad_scn.yaml'
+    bad_scenario.write_text('reference:\n  position: {type: spiral}\n')
+    cases = [
+        (['--scenario', 'case1', '--config', str(bad_value)], 'vehicle.mass_body'),
+        (['--scenario', 'case1', '--config', str(malformed)], 'malformed YAML'),
+        (['--scenario', str(malformed)], 'malformed YAML'),
+        (['--scenario', str(bad_scenario)], 'position.type'),
+        (['--scenario', 'no_such_case'], 'not found'),
+    ]
+    for argv, reason in cases:
+        out = tmp_path / 'out'
+        assert scenario.main(argv + ['--out', str(out)]) == 2, argv
+        err = capsys.readouterr().err
+        assert err.startswith('scenario: error:') and reason in err, (argv, err)
+        assert not out.exists()

@@ -939,7 +939,12 @@ def spin_nodes(factories, args=None, until_finished=False, help_text=None):
               '(--params-file config/paduav.yaml, -p name:=value, -r from:=to)')
         return 0
     kind, argv = split_executor_arg(argv)
-    rclpy.init(args=argv)
+    try:
+        rclpy.init(args=argv)
+    except Exception as exc:  # noqa: BLE001 - rcl's RCLError, e.g. a malformed --params-file
+        reason = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        print(f'error: cannot start the node: {reason}', file=sys.stderr)
+        return 2
     nodes = []
     code = 0
     try:

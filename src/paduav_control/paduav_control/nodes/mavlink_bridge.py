@@ -386,7 +386,11 @@ def main(args=None):
     if '-h' in argv or '--help' in argv:
         print(HELP)
         return 0
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except Exception as exc:  # noqa: BLE001 - rcl's RCLError, e.g. a malformed --params-file
+        print(f'mavlink_bridge: error: cannot start the node: {exc}', file=sys.stderr)
+        return 2
     node = None
     code = 0
     try:
