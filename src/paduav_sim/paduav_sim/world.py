@@ -19,6 +19,7 @@ import math
 
 import numpy as np
 
+from paduav_control.core import so3
 from paduav_control.core.delay import DelayLine
 from paduav_control.core.types import BodyState
 
@@ -53,39 +54,6 @@ DISTURBANCE_DEFAULTS = {
     'torque_std': 0.0,               # N m, Gaussian part, per body axis
     'resample_period': 0.1,          # s, the Gaussian part is held this long
 }
-
-
-def quat_from_matrix(R):
-    """Quaternion (x, y, z, w), w >= 0, of a rotation given as 9 floats row-major or (3, 3)."""
-    r = R if isinstance(R, list) else [float(x) for x in np.asarray(R, dtype=float).reshape(9)]
-    m00, m01, m02, m10, m11, m12, m20, m21, m22 = r
-    tr = m00 + m11 + m22
-    if tr > 0.0:
-        s = 2.0 * math.sqrt(tr + 1.0)
-        q = ((m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, 0.25 * s)
-    elif m00 > m11 and m00 > m22:
-        s = 2.0 * math.sqrt(1.0 + m00 - m11 - m22)
-        q = (0.25 * s, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s)
-    elif m11 > m22:
-        s = 2.0 * math.sqrt(1.0 + m11 - m00 - m22)
-        q = ((m01 + m10) / s, 0.25 * s, (m12 + m21) / s, (m02 - m20) / s)
-    else:
-        s = 2.0 * math.sqrt(1.0 + m22 - m00 - m11)
-        q = ((m02 + m20) / s, (m12 + m21) / s, 0.25 * s, (m10 - m01) / s)
-    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    if q[3] < 0.0:
-        n = -n
-    return np.array((q[0] / n, q[1] / n, q[2] / n, q[3] / n))
-
-
-def matrix_from_quat(q):
-    """Rotation as 9 floats row-major from a quaternion (x, y, z, w)."""
-    x, y, z, w = (float(c) for c in q)
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    x, y, z, w = x / n, y / n, z / n, w / n
-    return [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w),
-            2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
-            2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]
 
 
 def _section(raw, name, defaults):
@@ -179,7 +147,7 @@ class SimWorld:
     def reset(self, initial=None):
         """Start at ``initial`` (BodyState, v in world frame) at time ``initial.t``; reseed."""
         s = initial if initial is not None else BodyState()
-        self._R = matrix_from_quat(s.q)
+        self._R = list(so3.quat_to_matrix_flat([float(c) for c in s.q]))
         R = np.array(self._R).reshape(3, 3)
         self._p = [float(x) for x in s.p]
         vb = R.T @ np.asarray(s.v, dtype=float)
@@ -212,9 +180,9 @@ class SimWorld:
         v = self._zeta
         vw = [R[0] * v[0] + R[1] * v[1] + R[2] * v[2], R[3] * v[0] + R[4] * v[1] + R[5] * v[2],
               R[6] * v[0] + R[7] * v[1] + R[8] * v[2]]
-        return BodyState(p=np.array(self._p), v=np.array(vw), q=quat_from_matrix(R),
-                         omega=np.array(v[3:6]), beta=np.array(self._beta),
-                         beta_dot=np.array(v[6:8]), t=self.t)
+        return BodyState(p=np.array(self._p), v=np.array(vw),
+                         q=np.array(so3.matrix_flat_to_quat(R)), omega=np.array(v[3:6]),
+                         beta=np.array(self._beta), beta_dot=np.array(v[6:8]), t=self.t)
 
     def rotation(self):
         """True body-to-world rotation (3, 3)."""
@@ -319,7 +287,7 @@ class SimWorld:
         std = np.repeat([float(nz[k]) for k in STREAMS], (3, 3, 3, 3, 2, 2))
         e = self.rng_noise.standard_normal(16) * std
         rm = matmul3(self._R, expm_so3(float(e[6]), float(e[7]), float(e[8])))
-        return BodyState(p=s.p + e[0:3], v=s.v + e[3:6], q=quat_from_matrix(rm),
+        return BodyState(p=s.p + e[0:3], v=s.v + e[3:6], q=np.array(so3.matrix_flat_to_quat(rm)),
                          omega=s.omega + e[9:12], beta=s.beta + e[12:14],
                          beta_dot=s.beta_dot + e[14:16], t=s.t)
 

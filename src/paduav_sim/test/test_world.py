@@ -182,11 +182,12 @@ def test_prime_holds_initial_sample():
 def test_quaternion_conversions_against_scipy():
     from scipy.spatial.transform import Rotation
 
-    from paduav_sim.world import matrix_from_quat, quat_from_matrix
+    from paduav_control.core.so3 import matrix_flat_to_quat, quat_to_matrix_flat
     for i in range(100):
         r = Rotation.random(random_state=i)
         q = r.as_quat()
         q = q if q[3] >= 0.0 else -q
-        np.testing.assert_allclose(quat_from_matrix(r.as_matrix()), q, atol=1e-12)
-        np.testing.assert_allclose(np.reshape(matrix_from_quat(q), (3, 3)), r.as_matrix(),
+        np.testing.assert_allclose(matrix_flat_to_quat(r.as_matrix().reshape(9).tolist()), q,
                                    atol=1e-12)
+        np.testing.assert_allclose(np.reshape(quat_to_matrix_flat(tuple(q)), (3, 3)),
+                                   r.as_matrix(), atol=1e-12)

@@ -17,6 +17,8 @@ import math
 
 import numpy as np
 
+from paduav_control.core import so3
+
 #: Rotation matrix ENU -> NED (maps ENU coordinates of a vector to NED coordinates); symmetric.
 T_NED_ENU = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 #: Rotation matrix FRD -> FLU (and FLU -> FRD): half turn about x.
@@ -63,32 +65,17 @@ def quat_normalize(q):
 
 
 def quat_to_matrix(q):
-    """Rotation matrix of the unit quaternion ``q`` (x, y, z, w); ``q`` is normalised first."""
-    x, y, z, w = quat_normalize(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    """Rotation matrix (3,3) of the quaternion ``q`` (x, y, z, w), validated and normalised.
+
+    The conversion itself is :func:`paduav_control.core.so3.quat_to_matrix` (one tested
+    module for every quaternion in the stack).
+    """
+    return so3.quat_to_matrix(quat_normalize(q))
 
 
 def matrix_to_quat(r):
-    """Unit quaternion (x, y, z, w), w >= 0, of the rotation matrix ``r`` (Shepperd's method)."""
-    r = np.asarray(r, dtype=float)
-    tr = r[0, 0] + r[1, 1] + r[2, 2]
-    if tr > 0.0:
-        s = 2.0 * math.sqrt(tr + 1.0)
-        q = [(r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s, 0.25 * s]
-    elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
-        q = [0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s, (r[2, 1] - r[1, 2]) / s]
-    elif r[1, 1] > r[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
-        q = [(r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s, (r[0, 2] - r[2, 0]) / s]
-    else:
-        s = 2.0 * math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
-        q = [(r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s, (r[1, 0] - r[0, 1]) / s]
-    return quat_normalize(q)
+    """Unit quaternion (x, y, z, w), ``w >= 0``, of the rotation matrix ``r`` (core's)."""
+    return so3.matrix_to_quat(np.asarray(r, dtype=float))
 
 
 def vec_enu_to_ned(v):

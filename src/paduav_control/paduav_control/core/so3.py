@@ -263,6 +263,16 @@ def dexp_inv(xi):
     return np.eye(3) + 0.5 * H + d * (H @ H)
 
 
+def quat_to_matrix_flat(q):
+    """Row-major 9-tuple rotation matrix of a quaternion (x, y, z, w); normalised first."""
+    return _quat_to_mat(q)
+
+
+def matrix_flat_to_quat(r):
+    """Quaternion 4-tuple (x, y, z, w), ``w >= 0``, of a row-major 9-sequence rotation."""
+    return _mat_to_quat(r)
+
+
 def quat_to_matrix(q):
     """Rotation matrix (3,3) of a quaternion (x, y, z, w) (normalised first; q and -q agree)."""
     return _arr(_quat_to_mat(tuple(float(c) for c in q)))

@@ -20,6 +20,7 @@ import numpy as np
 
 from paduav_control.core.delay import DelayLine
 from paduav_control.core.params import Gains, params_from_tree
+from paduav_control.core.so3 import quat_to_matrix
 from paduav_control.core.types import AttitudeSetpoint, BodyState, FlatReference, SubplaneCommand
 
 try:  # ROS pieces are imported lazily so the pure helpers stay testable without rclpy.
@@ -161,16 +162,6 @@ def clip_symmetric(x, limit):
     if x < -limit:
         return -limit, True
     return x, False
-
-
-def quat_to_matrix(q):
-    """Rotation matrix of a unit quaternion (x, y, z, w) (body -> world)."""
-    x, y, z, w = q
-    return np.array([
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
-        [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
-        [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
-    ])
 
 
 # --------------------------------------------------------------------------------------------
