@@ -86,7 +86,7 @@ def _fuzz_frames(rng, count, target_sysid):
 def test_fuzz_bridge_keeps_running_and_state():
     lb = Loopback()
     try:
-        assert lb.wait_up()
+        assert lb.wait_up(30.0), 'links did not come up'   # generous: an event, not a speed
         br, sims = lb.bridge, lb.sims
         cmd = {i: SubplaneCommand(subplane=i, thrust=16.0, torque=np.zeros(3)) for i in (1, 2)}
         stop = [False]

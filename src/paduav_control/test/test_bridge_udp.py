@@ -26,7 +26,7 @@ T_FLU_FRD = np.diag([1.0, -1.0, -1.0])
 def loop(request):
     params = getattr(request, 'param', {}) or {}
     lb = Loopback(params.get('tree'), params.get('sims'))
-    assert lb.wait_up(), 'links did not come up'
+    assert lb.wait_up(30.0), 'links did not come up'
     yield lb
     lb.close()
 
@@ -286,7 +286,10 @@ def test_heartbeat_loss_detected_within_timeout(loop):
         assert br.cfg.heartbeat_timeout_s <= delay <= br.cfg.heartbeat_timeout_s + 1.0, delay
         st = br.status(2)
         assert st.safe_action_active and st.safe_reason == 'link down' and not st.streaming
-        assert br.status(1).link_up and br.status(1).streaming
+        # the other subplane keeps its link and its stream (an event wait, not a timing bound:
+        # a loaded machine may briefly stall the feeder past the 0.2 s command timeout)
+        assert wait_for(lambda: br.status(1).link_up and br.status(1).streaming, 5.0)
+        assert not br.status(2).link_up
         ok, msg = br.arm()
         assert not ok and 'link down on subplane 2' in msg and not sims[0].commands
         sims[1].heartbeats_enabled = True
