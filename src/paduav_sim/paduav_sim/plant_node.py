@@ -528,6 +528,7 @@ class PlantNode(PaduavNode):
         self.wall_end = time.monotonic()
         self.get_logger().info(f'run finished at t = {self.world.t:.3f} s after {self.k} steps')
         if not self.aborted:  # an aborted run is a fault: let the others report it stale
+            self.run_finished_at = self.world.t  # the plant knows: no need to hear itself
             done = ClockMsg()
             done.clock = ns_to_stamp(sec_to_ns(self.world.t))
             self._pub_finished.publish(done)
