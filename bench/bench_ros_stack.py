@@ -14,7 +14,11 @@ runner runs case 1 in lockstep (``python -m paduav_control.nodes.stack --scenari
   the probe, so one DDS delivery is counted per hop); end to end = arrival of the later of
   the two subplane commands minus the arrival of the odometry of the same stamp, i.e. state
   published -> commands at the simulator up to one delivery. The probe adds one process and
-  eight subscriptions to a 2-core machine; the run without it gives the unperturbed rate.
+  eight subscriptions to a 2-core machine; the run without it gives the unperturbed rate;
+- the ceiling, in the same run: a bare ring of 6 rclpy processes relaying one message with no
+  computation (``ros_ring.py``), per executor: a lap is 6 DDS deliveries in series, as the
+  stack's lockstep period (plant -> reference -> position -> allocation -> attitude -> joint
+  tracker -> plant).
 
 Usage (workspace venv, after ``source install/setup.bash``):
 ``python bench/bench_ros_stack.py [--duration S] [--no-baseline]``.
@@ -32,6 +36,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import common  # noqa: E402
+import ros_ring  # noqa: E402
 
 HOPS = (
     # (name, output topics (the later arrival), input topics (the later arrival))
@@ -55,10 +60,10 @@ def _env(domain):
     return env
 
 
-def run_stack(executor, composed, duration, domain, work, probe, timeout):
+def run_stack(executor, composed, duration, domain, work, probe, timeout, mode='lockstep'):
     """One stack run; returns (result dict, probe data or None)."""
     tag = (f'{executor}{"_composed" if composed else ""}{"_probe" if probe else ""}'
-           f'_d{domain}')
+           f'_{mode}_d{domain}')
     out_dir = os.path.join(work, tag)
     log_path = os.path.join(work, f'{tag}.log')
     env = _env(domain)
@@ -75,7 +80,8 @@ def run_stack(executor, composed, duration, domain, work, probe, timeout):
             return {'error': f'probe did not start: {line.strip()}'}, None
     argv = [sys.executable, '-m', 'paduav_control.nodes.stack', '--scenario', 'case1',
             '--duration', str(duration), '--executor', executor, '--no-plots',
-            '--out', out_dir, '--domain-id', str(domain), '--command-timeout', '5']
+            '--out', out_dir, '--domain-id', str(domain), '--command-timeout', '5',
+            '--mode', mode]
     if composed:
         argv.append('--composed')
     t0 = time.perf_counter()
@@ -104,7 +110,8 @@ def run_stack(executor, composed, duration, domain, work, probe, timeout):
         if os.path.isfile(probe_file):
             with open(probe_file, 'r', encoding='utf-8') as stream:
                 data = json.load(stream)
-    res = {'executor': executor, 'composed': composed, 'probe': probe, 'exit_code': code,
+    res = {'executor': executor, 'composed': composed, 'probe': probe, 'mode': mode,
+           'exit_code': code,
            'process_wall_s': wall, 'log': log_path}
     summ = os.path.join(out_dir, 'summary.json')
     if os.path.isfile(summ):
@@ -124,7 +131,7 @@ def run_stack(executor, composed, duration, domain, work, probe, timeout):
     return res, data
 
 
-def run_clean(executor, composed, duration, work, probe, timeout, tries=2):
+def run_clean(executor, composed, duration, work, probe, timeout, tries=2, mode='lockstep'):
     """:func:`run_stack` on a fresh private domain; once more on another if it was disturbed.
 
     A run is disturbed when its plant saw commands of another stamp (``commands_late``) or
@@ -132,7 +139,8 @@ def run_clean(executor, composed, duration, work, probe, timeout, tries=2):
     """
     for attempt in range(tries):
         domain = common.private_domain_id()
-        res, data = run_stack(executor, composed, duration, domain, work, probe, timeout)
+        res, data = run_stack(executor, composed, duration, domain, work, probe, timeout,
+                              mode)
         res['domain_id'] = domain
         res['attempt'] = attempt + 1
         if not (res.get('commands_late') or res.get('command_timeouts') or res.get('error')):
@@ -165,7 +173,19 @@ def latencies(data):
     return out
 
 
-def run(duration, baseline, composed, timeout):
+def ring_ceiling(executor, laps, work, processes=6):
+    """Laps/s and lap p50/p99 [us] of a bare ``processes``-node ring (:mod:`ros_ring`)."""
+    domain = common.private_domain_id()
+    r = ros_ring.run_ring(processes, executor, laps, _env(domain), work)
+    if 'error' in r:
+        return {'executor': executor, 'processes': processes, 'error': r['error']}
+    lap = r.pop('lap_ns')
+    total = sum(lap) * 1e-9
+    return {**r, 'domain_id': domain, 'laps_per_s': len(lap) / total if total > 0 else None,
+            'lap_us': common.summary(lap, 1e-3)}
+
+
+def run(duration, baseline, composed, timeout, ring_laps=3000):
     work = tempfile.mkdtemp(prefix='paduav-bench-ros-')
     configs = [('single', False), ('events', False)]
     if composed:
@@ -178,7 +198,18 @@ def run(duration, baseline, composed, timeout):
         entry['probed'], data = run_clean(executor, comp, duration, work, True, timeout)
         entry['latency_us'] = latencies(data) if data else None
         res['runs'].append(entry)
-    e2e = [r['latency_us'][E2E[0]]['p99'] for r in res['runs']
+    # paced: the plant steps at the control rate on wall time (--mode realtime), so the loop
+    # is not saturating the machine; the latency a flying system sees
+    res['realtime'] = []
+    for executor in ('single', 'events'):
+        entry = {'executor': executor, 'composed': False, 'mode': 'realtime'}
+        entry['probed'], data = run_clean(executor, False, duration, work, True, timeout,
+                                          mode='realtime')
+        entry['latency_us'] = latencies(data) if data else None
+        res['realtime'].append(entry)
+    if ring_laps > 0:
+        res['ring'] = [ring_ceiling(kind, ring_laps, work) for kind in ('single', 'events')]
+    e2e = [r['latency_us'][E2E[0]]['p99'] for r in res['runs'] + res['realtime']
            if r['latency_us'] and not r['composed'] and r['latency_us'][E2E[0]]['n']]
     rates = [r.get('baseline', r['probed']).get('steps_per_s') or 0.0 for r in res['runs']
              if not r['composed']]
@@ -207,13 +238,15 @@ def render(res):
     names = [h[0] for h in HOPS] + [E2E[0], 'cycle (odom k -> odom k+1)',
                                      'plant step (both commands -> next odom)']
     heads = ['latency [us], p50 / p99']
-    for r in res['runs']:
+    cols = res['runs'] + res.get('realtime', [])
+    for r in cols:
         heads.append(_label(r).replace(', 7 processes', '').replace(
-            ', all nodes composed in 1 process', ', composed'))
+            ', all nodes composed in 1 process', ', composed') +
+            (', realtime 200 Hz' if r.get('mode') == 'realtime' else ', lockstep'))
     rows = []
     for n in names:
         row = [n]
-        for r in res['runs']:
+        for r in cols:
             lat = (r.get('latency_us') or {}).get(n)
             if not lat or not lat.get('n'):
                 row.append('-')
@@ -221,14 +254,29 @@ def render(res):
                 row.append(f'{lat["median"]:.0f} / {lat["p99"]:.0f}')
         rows.append(row)
     text += '\n\n' + common.table(heads, rows)
-    for r in res['runs']:
+    for r in cols:
         for key in ('baseline', 'probed'):
             if r.get(key, {}).get('error'):
                 text += f'\n\n{_label(r)} ({key}) failed: {r[key]["error"][-600:]}'
+    if res.get('ring'):
+        rows = []
+        for g in res['ring']:
+            name = {'single': 'SingleThreadedExecutor', 'events': 'EventsExecutor'}[g['executor']]
+            if g.get('error'):
+                rows.append([f'{name}, {g["processes"]} processes', g['error'], '', ''])
+                continue
+            rows.append([f'{name}, {g["processes"]} processes', common.fmt(g['laps_per_s'], 0),
+                         f'{g["lap_us"]["median"]:.0f} / {g["lap_us"]["p99"]:.0f}',
+                         g['laps']])
+        text += ('\n\nCeiling in the same run: a bare ring of relaying rclpy processes, no '
+                 'computation (ros_ring.py; one lap = as many DDS deliveries in series as a '
+                 'lockstep period of the stack)\n\n')
+        text += common.table(['bare ring', 'laps/s', 'lap [us], p50 / p99', 'laps'], rows)
     met = res['target_met']
     text += (f'\n\nCase 1, {res["duration_s"]:g} s simulated (200 Hz control, 5 physics substeps'
-             f' per step), lockstep, a private ROS_DOMAIN_ID per run. Latencies from the probe '
-             f'(arrival times matched by stamp).\nTarget 1 kHz loop: '
+             f' per step), lockstep (as fast as the loop goes) or realtime (the plant paced at '
+             f'200 Hz on wall time, 7 processes), a private ROS_DOMAIN_ID per run. Latencies '
+             f'from the probe (arrival times matched by stamp).\nTarget 1 kHz loop: '
              f'{"met" if met["loop_1khz"] else "NOT met"}; end-to-end p99 <= 2 ms: '
              f'{"met" if met["e2e_p99_within_2ms"] else "NOT met"} (separate processes).')
     return text
@@ -240,8 +288,11 @@ def main(argv=None):
     ap.add_argument('--no-baseline', action='store_true', help='skip the runs without probe')
     ap.add_argument('--no-composed', action='store_true', help='skip the composed run')
     ap.add_argument('--timeout', type=float, default=120.0, help='wall limit per run [s]')
+    ap.add_argument('--ring-laps', type=int, default=3000,
+                    help='laps of the bare-ring ceiling measurement (0 skips it)')
     args = ap.parse_args(argv)
-    res = run(args.duration, not args.no_baseline, not args.no_composed, args.timeout)
+    res = run(args.duration, not args.no_baseline, not args.no_composed, args.timeout,
+              args.ring_laps)
     common.emit('ros_stack', 'ROS 2 stack, lockstep', render(res), res)
     return 0
 

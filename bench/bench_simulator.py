@@ -14,8 +14,13 @@ both simulators: PADUAV case 1's first seconds are run just before and just afte
 two runs bracket it under the same load) and the ratio of physics steps per second is taken
 against their mean. The full 25 s case 1 run gives the real-time factor against the target.
 
+Both physics backends are run (``sim.physics_backend``): the compiled kernel
+``paduav_sim._physics`` (the default, and every row not marked otherwise) and the pure-Python
+reference, full run and physics alone, so the speed-up is measured in the same run.
+
 Usage: ``python bench/bench_simulator.py [--duration S] [--compare-duration S]`` with the bench
-venv's Python and ``src/paduav_control:src/paduav_sim`` on PYTHONPATH (``bench/run``).
+venv's Python and ``src/paduav_control:src/paduav_sim`` plus the installed paduav_sim (for the
+compiled kernel) on PYTHONPATH (``bench/run``).
 """
 
 import argparse
@@ -31,6 +36,13 @@ from paduav_control.core.params import load_params  # noqa: E402
 from paduav_sim import scenario  # noqa: E402
 
 RATE_HZ = 1000.0
+
+
+def with_backend(backend):
+    """Parameters (config/paduav.yaml) with ``sim.physics_backend`` set."""
+    params = load_params()
+    params.raw.setdefault('sim', {})['physics_backend'] = backend
+    return params
 
 
 def run_paduav(params, duration):
@@ -50,6 +62,7 @@ def run_paduav(params, duration):
         'steps_per_s_wall': steps / sw.wall, 'steps_per_s_cpu': steps / sw.cpu,
         'diverged': summary.get('diverged'),
         'rms_position_error': summary.get('rms_position_error'),
+        'physics_backend': params.raw['sim']['physics_backend'],
     }
 
 
@@ -76,6 +89,7 @@ def run_physics_only(params, duration):
         'rtf_wall': sim_time / sw.wall, 'rtf_cpu': sim_time / sw.cpu,
         'steps_per_s_wall': steps / sw.wall, 'steps_per_s_cpu': steps / sw.cpu,
         'us_per_physics_step_cpu': 1e6 * sw.cpu / steps,
+        'physics_backend': world.physics_backend,
     }
 
 
@@ -122,10 +136,15 @@ def run_rotorpy(duration):
 
 
 def run(duration, compare_duration):
-    params = load_params()
+    params = with_backend('compiled')   # fails clearly when the kernel is not built
+    python = with_backend('python')
     run_paduav(params, 0.5)     # warm-up: imports, caches
     res = {'rate_hz': RATE_HZ, 'compare_duration': compare_duration}
     res['paduav_case1_full'] = run_paduav(params, duration)
+    res['paduav_case1_full_python_physics'] = run_paduav(python, duration)
+    res['same_result_both_backends'] = (
+        res['paduav_case1_full']['rms_position_error'] ==
+        res['paduav_case1_full_python_physics']['rms_position_error'])
     before = run_paduav(params, compare_duration)
     try:
         import rotorpy  # noqa: F401
@@ -134,6 +153,12 @@ def run(duration, compare_duration):
         rot = {'error': f'rotorpy not installed: {exc}'}
     after = run_paduav(params, compare_duration)
     res['paduav_physics_only'] = run_physics_only(params, compare_duration)
+    res['paduav_physics_only_python'] = run_physics_only(python, compare_duration)
+    res['physics_speedup_compiled_vs_python_cpu'] = (
+        res['paduav_physics_only_python']['us_per_physics_step_cpu'] /
+        res['paduav_physics_only']['us_per_physics_step_cpu'])
+    res['full_run_speedup_compiled_vs_python_cpu'] = (
+        res['paduav_case1_full_python_physics']['cpu'] / res['paduav_case1_full']['cpu'])
     res['paduav_case1_compare_before'] = before
     res['paduav_case1_compare_after'] = after
     res['rotorpy_hover'] = rot
@@ -160,6 +185,7 @@ def render(res):
                      common.fmt(r['steps_per_s_cpu'], 0)])
 
     row('PADUAV case 1, full run', full)
+    row('PADUAV case 1, full run, Python physics', res['paduav_case1_full_python_physics'])
     row('PADUAV case 1, compare window (before)', b)
     if 'error' in rot:
         rows.append(['RotorPy hover', rot['error'], '', '', '', '', '', ''])
@@ -167,13 +193,19 @@ def render(res):
         row('RotorPy simulate() hover', rot)
     row('PADUAV case 1, compare window (after)', a)
     row('PADUAV physics only (SimWorld.advance, held command)', res['paduav_physics_only'])
+    row('PADUAV physics only, Python physics', res['paduav_physics_only_python'])
     if 'ratio_steps_per_s_wall' in res:
         rows.append(['ratio PADUAV / RotorPy (steps/s)', '', '', '', '',
                      common.fmt(res['ratio_steps_per_s_wall'], 1), '',
                      common.fmt(res['ratio_steps_per_s_cpu'], 1)])
     text = common.table(['simulator (1 kHz physics)', 'sim [s]', 'steps', 'wall [s]',
                          'RTF wall', 'steps/s wall', 'RTF cpu', 'steps/s cpu'], rows)
-    text += (f'\n\nPADUAV: headless case 1 (200 Hz control, noise, delays, disturbance, rotor '
+    text += (f'\n\nPADUAV rows use the compiled physics kernel (sim.physics_backend: compiled) '
+             f'unless marked "Python physics" (the pure-Python reference; same result bit for '
+             f'bit: {res["same_result_both_backends"]}). Compiled / Python speed-up, CPU time: '
+             f'physics alone {res["physics_speedup_compiled_vs_python_cpu"]:.1f}x, full run '
+             f'{res["full_run_speedup_compiled_vs_python_cpu"]:.1f}x.'
+             f'\nPADUAV: headless case 1 (200 Hz control, noise, delays, disturbance, rotor '
              f'lag on). RotorPy: hummingbird hover, RK45 solve_ivp per 1 ms step, SE3Control, '
              f'IMU and mocap every step. Same simulated time for both in the comparison: '
              f'{res["compare_duration"]:g} s (RotorPy needs about 2-3 s of wall time per '

@@ -26,6 +26,15 @@ def private_domain_id():
     return random.SystemRandom().randint(215, 230)
 
 
+def make_executor(kind):
+    """An rclpy executor: ``'events'`` (rclpy.experimental.EventsExecutor) or ``'single'``."""
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    from rclpy.executors import SingleThreadedExecutor
+    return SingleThreadedExecutor()
+
+
 def percentile(sorted_values, q):
     """The ``q``-quantile (0..1) of already sorted values, linear interpolation."""
     n = len(sorted_values)

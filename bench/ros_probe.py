@@ -11,9 +11,14 @@ Run with the workspace's Python after ``source install/setup.bash``:
 
 import argparse
 import json
+import os
 import signal
 import sys
 import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import common  # noqa: E402
 
 TOPICS = (
     ('odom', '/paduav/odom', ('nav_msgs.msg', 'Odometry')),
@@ -36,7 +41,6 @@ def main(argv=None):
     import importlib
 
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
 
@@ -59,11 +63,7 @@ def main(argv=None):
             st = msg.header.stamp
             rows.append((st.sec * 1_000_000_000 + st.nanosec, now))
         subs.append(node.create_subscription(msg_type, topic, cb, qos))
-    if args.executor == 'events':
-        from rclpy.experimental import EventsExecutor
-        executor = EventsExecutor()
-    else:
-        executor = SingleThreadedExecutor()
+    executor = common.make_executor(args.executor)
     executor.add_node(node)
     print('probe: ready', flush=True)
     try:

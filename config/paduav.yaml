@@ -44,6 +44,8 @@
       rotor_time_constant: 0.0    # s, first-order lag of thrust and torque; 0 disables (paper)
       clip_torque: true           # clip tau_i to +-vehicle.torque_max at the plant
       divergence_position_error: 5.0  # m, the runner stops when |p - p_d| exceeds this
+      physics_backend: auto       # auto | compiled | python: RKMK4 substeps in the C kernel
+                                  # (paduav_sim/_physics.c) or the Python reference; same bits
     delays:                       # s, transport delay per feedback stream (paper Section 5)
       position: 0.02              # s, GPS-like localisation
       velocity: 0.02              # s

@@ -10,6 +10,8 @@
   <maintainer email="paduav-maintainers@example.org">PADUAV maintainers</maintainer>
   <license>BSD-3-Clause</license>
 
+  <build_depend>python3-dev</build_depend>
+
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>paduav_control</exec_depend>

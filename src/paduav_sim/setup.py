@@ -1,6 +1,6 @@
 """ament_python build of paduav_sim (plant model, scenario runner, plant node)."""
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 package_name = 'paduav_sim'
 
@@ -12,8 +12,14 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
     ],
+    # The compiled physics kernel (same arithmetic as dynamics.py/integrator.py, bit for bit:
+    # IEEE doubles, no FMA contraction, no fast-math). A C compiler is needed anyway for
+    # paduav_msgs; sim.physics_backend: python runs without it.
+    ext_modules=[Extension('paduav_sim._physics', sources=['paduav_sim/_physics.c'],
+                           extra_compile_args=['-O2', '-ffp-contract=off', '-fno-fast-math',
+                                               '-std=c99'])],
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='PADUAV maintainers',
     maintainer_email='paduav-maintainers@example.org',
     description='PADUAV plant simulator: multibody dynamics, sensors, scenarios, plant node.',

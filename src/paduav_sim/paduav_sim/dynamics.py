@@ -43,6 +43,7 @@ structure (the beta rows give ``lambda_dot_i = (Q - C - G)_beta_i / J_iyy`` exac
 agree.
 """
 
+import array
 import math
 
 import numpy as np
@@ -241,6 +242,19 @@ class PaduavDynamics:
         return lin, ang
 
     # ------------------------------------------------------------------ fast path
+    def kernel_constants(self):
+        """The constants of :meth:`accel` packed for the compiled kernel (``_physics.c``).
+
+        Returns
+        -------
+        array.array of 30 float64: ``m_L, s (3), g, J_b (3), p_c1 (3), p_c2 (3), m_1, m_2,
+        J_1 (3), J_2 (3), M_ww constant part (xx, yy, zz, xy, xz, yz), J_1yy, J_2yy``
+        [kg, kg m, m/s^2, kg m^2, m], in the order of the kernel's ``C_*`` indices.
+        """
+        vals = [self.m_total, *self._s, self.g, *self._jb, *self._pc[0], *self._pc[1],
+                *self.m_sub, *self._Jsub[0], *self._Jsub[1], *self._mw, *self._jyy]
+        return array.array('d', vals)
+
     def accel(self, R, beta, zeta, u):
         """``zeta_dot`` (8,) as a list of floats, scalar arithmetic (the integrator's hot path).
 

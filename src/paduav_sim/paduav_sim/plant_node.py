@@ -70,7 +70,14 @@ from paduav_msgs.msg import (
 )
 
 from . import scenario as headless
-from .world import DELAY_DEFAULTS, DISTURBANCE_DEFAULTS, NOISE_DEFAULTS, SIM_DEFAULTS, SimWorld
+from .world import (
+    DELAY_DEFAULTS,
+    DISTURBANCE_DEFAULTS,
+    NOISE_DEFAULTS,
+    PHYSICS_BACKENDS,
+    SIM_DEFAULTS,
+    SimWorld,
+)
 
 PRIME_STAMP = -100.0  # s, stamp of the priming sample ("held since -inf")
 DRAIN_TIME = 0.3  # s (wall), wait for the last desired values before writing the outputs
@@ -84,6 +91,12 @@ def world_specs():
     """Typed parameters of the ``sim``, ``delays``, ``noise`` and ``disturbance`` sections."""
     specs = []
     for key, value in SIM_DEFAULTS.items():
+        if key == 'physics_backend':
+            specs.append(ParamSpec('sim.physics_backend', str(value),
+                                   'plant simulator: RKMK4 substeps in the compiled kernel or '
+                                   'the pure-Python reference (same bits; auto = compiled '
+                                   'when built)', '', choices=PHYSICS_BACKENDS, read_only=True))
+            continue
         default = bool(value) if isinstance(value, bool) else float(value)
         specs.append(ParamSpec(f'sim.{key}', default, f'plant simulator: {key}', '',
                                None if isinstance(value, bool) else 0.0, read_only=True))
@@ -265,7 +278,8 @@ class PlantNode(PaduavNode):
         self.get_logger().info(
             f'{self.mode} plant: scenario {self.scn.get("name")}, seed {self.seed}, '
             f'{"ideal, " if self.ideal else ""}{self.duration:g} s at '
-            f'{1.0 / self.dt:g} Hz control / {1.0 / self.world.h:g} Hz physics')
+            f'{1.0 / self.dt:g} Hz control / {1.0 / self.world.h:g} Hz physics '
+            f'({self.world.physics_backend})')
 
     # ---------------------------------------------------------------- start-up
     def graph_missing(self):

@@ -15,7 +15,9 @@ for the sensor noise and the disturbance, so the disturbance does not depend on 
 sensors are read, and a run with the same seed and call sequence repeats bit for bit.
 """
 
+import array
 import math
+import warnings
 
 import numpy as np
 
@@ -26,6 +28,13 @@ from paduav_control.core.types import BodyState
 from .dynamics import PaduavDynamics
 from .integrator import expm_so3, matmul3, rkmk4_step
 
+try:  # the compiled kernel (setup.py builds it); the Python reference works without it
+    from . import _physics
+except ImportError:  # pragma: no cover - exercised only where the extension is not built
+    _physics = None
+
+PHYSICS_BACKENDS = ('auto', 'compiled', 'python')
+
 STREAMS = ('position', 'velocity', 'attitude', 'angular_velocity', 'joint_angle', 'joint_rate')
 
 SIM_DEFAULTS = {
@@ -34,6 +43,7 @@ SIM_DEFAULTS = {
     'rotor_time_constant': 0.0,     # s, first-order thrust/torque lag; 0 disables
     'clip_torque': True,            # clip tau_i to +-vehicle.torque_max at the plant
     'divergence_position_error': 5.0,  # m, runner stops when |p - p_d| exceeds this
+    'physics_backend': 'auto',      # auto | compiled | python (see SimWorld)
 }
 DELAY_DEFAULTS = {                  # s, Section 5
     'position': 0.02, 'velocity': 0.02, 'attitude': 0.01, 'angular_velocity': 0.01,
@@ -136,12 +146,43 @@ class SimWorld:
             self.dist_cfg = dict(DISTURBANCE_DEFAULTS)
             self.sim_cfg['rotor_time_constant'] = 0.0
         self.dynamics = PaduavDynamics.from_vehicle(self.vehicle)
+        self.physics_backend = self._choose_backend(self.sim_cfg['physics_backend'])
+        self._kconst = (self.dynamics.kernel_constants()
+                        if self.physics_backend == 'compiled' else None)
         self.h = 1.0 / float(self.sim_cfg['physics_rate_hz'])
         self.control_period = 1.0 / float(self.sim_cfg['control_rate_hz'])
         self.t_max = float(self.vehicle.thrust_max)
         self.tau_max = [float(x) for x in self.vehicle.torque_max]
         self.seed = int(seed)
+        std = [float(self.noise[k]) for k in STREAMS]
+        # per-sample standard deviations (16,) of sense(), None when there is no noise
+        self._noise_std = (None if self.ideal or all(x == 0.0 for x in std)
+                           else np.repeat(std, (3, 3, 3, 3, 2, 2)))
         self.reset(BodyState())
+
+    @staticmethod
+    def _choose_backend(requested):
+        """``'compiled'`` or ``'python'`` for ``sim.physics_backend`` (auto | compiled | python).
+
+        ``compiled`` runs the RKMK4 substeps in ``paduav_sim._physics`` (C, the same
+        arithmetic as :func:`~paduav_sim.integrator.rkmk4_step` with
+        :meth:`~paduav_sim.dynamics.PaduavDynamics.accel`, bit for bit); ``python`` runs that
+        reference; ``auto`` takes the compiled kernel when it is built and warns otherwise.
+        """
+        if requested not in PHYSICS_BACKENDS:
+            raise ValueError(f'sim.physics_backend: {requested!r} is not one of '
+                             f'{", ".join(PHYSICS_BACKENDS)}')
+        if requested == 'python':
+            return 'python'
+        if _physics is None:
+            if requested == 'compiled':
+                raise RuntimeError('sim.physics_backend: compiled, but the extension '
+                                   'paduav_sim._physics is not built (colcon build needs a C '
+                                   'compiler and the Python headers)')
+            warnings.warn('paduav_sim._physics is not built: using the pure-Python physics '
+                          '(about 20 times slower)', RuntimeWarning, stacklevel=3)
+            return 'python'
+        return 'compiled'
 
     # ------------------------------------------------------------------ state
     def reset(self, initial=None):
@@ -174,14 +215,17 @@ class SimWorld:
         """Simulation time [s]."""
         return self._t0 + self._steps * self.h
 
-    def true_state(self):
-        """True state as BodyState (v world frame, omega body frame) stamped at ``t``."""
+    def _world_velocity(self):
         R = self._R
         v = self._zeta
-        vw = [R[0] * v[0] + R[1] * v[1] + R[2] * v[2], R[3] * v[0] + R[4] * v[1] + R[5] * v[2],
-              R[6] * v[0] + R[7] * v[1] + R[8] * v[2]]
-        return BodyState(p=np.array(self._p), v=np.array(vw),
-                         q=np.array(so3.matrix_flat_to_quat(R)), omega=np.array(v[3:6]),
+        return [R[0] * v[0] + R[1] * v[1] + R[2] * v[2], R[3] * v[0] + R[4] * v[1] + R[5] * v[2],
+                R[6] * v[0] + R[7] * v[1] + R[8] * v[2]]
+
+    def true_state(self):
+        """True state as BodyState (v world frame, omega body frame) stamped at ``t``."""
+        v = self._zeta
+        return BodyState(p=np.array(self._p), v=np.array(self._world_velocity()),
+                         q=np.array(so3.matrix_flat_to_quat(self._R)), omega=np.array(v[3:6]),
                          beta=np.array(self._beta), beta_dot=np.array(v[6:8]), t=self.t)
 
     def rotation(self):
@@ -219,7 +263,12 @@ class SimWorld:
         vals = []
         for cmd in (cmd1, cmd2):
             thrust = float(cmd.thrust)
-            torque = [float(x) for x in np.asarray(cmd.torque, dtype=float).reshape(3)]
+            torque = cmd.torque
+            if type(torque) is np.ndarray and torque.dtype == np.float64 and \
+                    torque.shape == (3,):
+                torque = torque.tolist()        # the usual case: the same floats, cheaper
+            else:
+                torque = [float(x) for x in np.asarray(torque, dtype=float).reshape(3)]
             if not (math.isfinite(thrust) and all(math.isfinite(x) for x in torque)):
                 self.rejected += 1
                 return False
@@ -248,15 +297,24 @@ class SimWorld:
         self._dist_next = self.t + float(cfg['resample_period'])
 
     def advance(self, duration):
-        """Integrate ``round(duration / h)`` physics steps with the held commands."""
+        """Integrate ``round(duration / h)`` physics steps with the held commands.
+
+        Each step first moves the actuator outputs towards the commands (first-order lag,
+        ``sim.rotor_time_constant``), resamples the disturbance when its period is up, then
+        takes one RKMK4 step, in the backend of :attr:`physics_backend`; both give the same
+        bits.
+        """
         n = int(round(float(duration) / self.h))
         tau_r = float(self.sim_cfg['rotor_time_constant'])
         alpha = 1.0 - math.exp(-self.h / tau_r) if tau_r > 0.0 else 1.0
+        resample = float(self.dist_cfg['force_std']) > 0.0 or \
+            float(self.dist_cfg['torque_std']) > 0.0
+        if self.physics_backend == 'compiled':
+            self._advance_compiled(n, alpha, resample)
+            return
         accel = self.dynamics.accel
         cmd = self._cmd
         act = self._act
-        resample = float(self.dist_cfg['force_std']) > 0.0 or \
-            float(self.dist_cfg['torque_std']) > 0.0
         for _ in range(n):
             if resample and self.t >= self._dist_next - 1e-12:
                 self._update_disturbance()
@@ -272,6 +330,41 @@ class SimWorld:
             self._steps += 1
         self._act = act
 
+    def _advance_compiled(self, n, alpha, resample):
+        """:meth:`advance` through ``_physics.advance``, in chunks between resamplings."""
+        x = array.array('d', self._p + self._R + self._beta + self._zeta)
+        a = self._act
+        act = array.array('d', (a[0], a[1], *a[2], *a[3]))
+        c = self._cmd
+        cmd = array.array('d', (c[0], c[1], *c[2], *c[3]))
+        h = self.h
+        done = 0
+        while done < n:
+            if resample and self.t >= self._dist_next - 1e-12:
+                self._update_disturbance()
+            k = n - done
+            if resample:
+                # j: the first later step at which the check above fires (the same float
+                # comparison as the Python loop's); this chunk stops before it
+                nxt = self._dist_next - 1e-12
+                t0, s0 = self._t0, self._steps
+                j = max(1, math.ceil((nxt - t0) / h) - s0)
+                while j > 1 and t0 + (s0 + j - 1) * h >= nxt:
+                    j -= 1
+                while not t0 + (s0 + j) * h >= nxt:
+                    j += 1
+                k = min(k, j)
+            fd, nd = self._dist_force, self._dist_torque
+            flags = (0 if fd is None else 1) | (0 if nd is None else 2)
+            dist = array.array('d', (fd or (0.0, 0.0, 0.0)) + (nd or (0.0, 0.0, 0.0)))
+            _physics.advance(self._kconst, x, act, cmd, dist, flags, alpha, h, k)
+            self._steps += k
+            done += k
+        v = x.tolist()
+        self._p, self._R, self._beta, self._zeta = v[0:3], v[3:12], v[12:14], v[14:22]
+        v = act.tolist()
+        self._act = [v[0], v[1], v[2:5], v[5:8]]
+
     # ------------------------------------------------------------------ sensors
     def sense(self):
         """Noisy undelayed measurement of the true state, stamped at ``t`` (BodyState).
@@ -280,16 +373,20 @@ class SimWorld:
         beta_dot; attitude ``R_meas = R exp(hat(n))`` with ``n`` Gaussian per body axis.
         The generator draws 16 normals per call in a fixed order.
         """
-        s = self.true_state()
-        nz = self.noise
-        if self.ideal or all(float(v) == 0.0 for v in nz.values()):
-            return s
-        std = np.repeat([float(nz[k]) for k in STREAMS], (3, 3, 3, 3, 2, 2))
-        e = self.rng_noise.standard_normal(16) * std
-        rm = matmul3(self._R, expm_so3(float(e[6]), float(e[7]), float(e[8])))
-        return BodyState(p=s.p + e[0:3], v=s.v + e[3:6], q=np.array(so3.matrix_flat_to_quat(rm)),
-                         omega=s.omega + e[9:12], beta=s.beta + e[12:14],
-                         beta_dot=s.beta_dot + e[14:16], t=s.t)
+        std = self._noise_std
+        if std is None:
+            return self.true_state()
+        e = (self.rng_noise.standard_normal(16) * std).tolist()
+        p, b, z = self._p, self._beta, self._zeta
+        v = self._world_velocity()
+        rm = matmul3(self._R, expm_so3(e[6], e[7], e[8]))
+        # float sums, the same bits as the former array sums s.p + e[0:3] etc.
+        return BodyState(p=np.array([p[0] + e[0], p[1] + e[1], p[2] + e[2]]),
+                         v=np.array([v[0] + e[3], v[1] + e[4], v[2] + e[5]]),
+                         q=np.array(so3.matrix_flat_to_quat(rm)),
+                         omega=np.array([z[3] + e[9], z[4] + e[10], z[5] + e[11]]),
+                         beta=np.array([b[0] + e[12], b[1] + e[13]]),
+                         beta_dot=np.array([z[6] + e[14], z[7] + e[15]]), t=self.t)
 
     def make_delays(self):
         """A :class:`FeedbackDelays` with this world's ``delays:`` (zero when ideal)."""
