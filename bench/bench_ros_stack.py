@@ -148,8 +148,12 @@ def run_clean(executor, composed, duration, work, probe, timeout, tries=2, mode=
     return res, data
 
 
-def latencies(data):
-    """Per-hop and end-to-end latencies [us] from the probe's arrival times."""
+def latencies(data, lockstep=True):
+    """Per-hop and end-to-end latencies [us] from the probe's arrival times.
+
+    The plant step (both commands -> next odometry) only means something in lockstep: in
+    realtime the plant steps on its timer, whatever has arrived.
+    """
     arr = {name: {st: t for st, t in rows if st >= 0} for name, rows in data.items()}
     out = {}
     for name, outs, ins in HOPS + (E2E,):
@@ -165,7 +169,7 @@ def latencies(data):
     cyc = [b[1] - a[1] for a, b in zip(odom, odom[1:])]
     out['cycle (odom k -> odom k+1)'] = common.summary(cyc, 1e-3)
     plant = []
-    for (st, _), (_, t_next) in zip(odom, odom[1:]):
+    for (st, _), (_, t_next) in zip(odom, odom[1:] if lockstep else []):
         c = [arr.get('command1', {}).get(st), arr.get('command2', {}).get(st)]
         if None not in c:
             plant.append(t_next - max(c))
@@ -205,7 +209,7 @@ def run(duration, baseline, composed, timeout, ring_laps=3000):
         entry = {'executor': executor, 'composed': False, 'mode': 'realtime'}
         entry['probed'], data = run_clean(executor, False, duration, work, True, timeout,
                                           mode='realtime')
-        entry['latency_us'] = latencies(data) if data else None
+        entry['latency_us'] = latencies(data, lockstep=False) if data else None
         res['realtime'].append(entry)
     if ring_laps > 0:
         res['ring'] = [ring_ceiling(kind, ring_laps, work) for kind in ('single', 'events')]
