@@ -1,22 +1,25 @@
 """Benchmark 4: the MAVLink bridge node with two 250 Hz command streams.
 
 Processes: the bridge node (``bridge_node_probe.py``: the unchanged ``mavlink_bridge`` node
-with two timestamps wrapped in, see there) with ``stream_rate_hz: 250`` and both links on
-``udpin:127.0.0.1:0``; this process publishes ``/paduav/subplane{1,2}/command`` at 250 Hz
-each (a distinct thrust per command identifies it) and runs two simulated PX4 autopilots
-(``paduav_control.bridge.testing.sim_autopilot``) that send heartbeats and receive the frames.
+with two timestamps wrapped in, see there) with both links on ``udpin:127.0.0.1:0``, as shipped
+(``send_on_arrival: true``: each command's setpoint leaves on arrival, the 50 Hz stream timer as
+keep-alive) and with the stream timer alone at the command rate (``send_on_arrival: false``,
+``stream_rate_hz: 250``, the design before send-on-arrival); this process publishes
+``/paduav/subplane{1,2}/command`` at 250 Hz each (a distinct thrust per command identifies it)
+and runs two simulated PX4 autopilots (``paduav_control.bridge.testing.sim_autopilot``) that
+send heartbeats and receive the frames.
 
 Measured over a window after a warm-up:
 
 - latency from a ROS command reaching the bridge's subscription callback to the MAVLink frame
   encoded from it leaving the socket (``sendto`` returned), p50 and p99, per subplane and
-  pooled; commands superseded by a newer one before the next stream tick are counted;
+  pooled; commands superseded by a newer one before they were sent are counted;
 - the bridge process's CPU use: (user + system CPU time from ``/proc/PID/stat``) / wall time;
 - the frame rates the autopilots received.
 
-The bridge streams on its own timer (``stream_rate_hz``): a command waits for the next stream
-tick, so the latency is mostly the phase between the command stream and that timer (0 to one
-stream period, 4 ms at 250 Hz).
+With the stream timer alone a command waits for the next stream tick, so the latency is mostly
+the phase between the command stream and that timer (0 to one stream period, 4 ms at 250 Hz);
+on arrival it is the callback's conversion, validation and encoding.
 
 Usage (workspace venv, after ``source install/setup.bash``):
 ``python bench/bench_bridge.py [--seconds S] [--rate HZ]``.
@@ -44,7 +47,7 @@ def proc_cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / ticks
 
 
-def run(seconds, rate, executor='shipped', warmup=1.5):
+def run(seconds, rate, executor='shipped', arrival=True, warmup=1.5):
     work = tempfile.mkdtemp(prefix='paduav-bench-bridge-')
     domain = common.private_domain_id()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1')
@@ -53,13 +56,14 @@ def run(seconds, rate, executor='shipped', warmup=1.5):
     log_path = os.path.join(work, 'bridge.log')
     argv = [sys.executable, os.path.join(common.BENCH_DIR, 'bridge_node_probe.py'),
             '--out', out_file, '--ports', ports_file, '--executor', executor, '--ros-args',
-            '-p', f'stream_rate_hz:={float(rate)!r}',
+            '-p', f'send_on_arrival:={"true" if arrival else "false"}',
+            *(() if arrival else ('-p', f'stream_rate_hz:={float(rate)!r}')),
             '-p', 'subplane1.url:=udpin:127.0.0.1:0', '-p', 'subplane2.url:=udpin:127.0.0.1:0']
     log = open(log_path, 'w', encoding='utf-8')
     proc = subprocess.Popen(argv, env=env, stdout=log, stderr=subprocess.STDOUT,
                             start_new_session=True)
     res = {'rate_hz': rate, 'window_s': seconds, 'domain_id': domain, 'log': log_path,
-           'executor': executor}
+           'executor': executor, 'send_on_arrival': arrival}
     sims = []
     node = None
     try:
@@ -198,7 +202,9 @@ LABELS = {'shipped': "as shipped (main()'s executor)", 'multi': 'MultiThreadedEx
 
 def render(all_res):
     runs = all_res['runs']
-    heads = ['MAVLink bridge'] + [LABELS[r['executor']] for r in runs]
+    heads = ['MAVLink bridge'] + [
+        LABELS[r['executor']] + (', send on arrival' if r.get('send_on_arrival') else
+                                 f', stream timer alone at {r["rate_hz"]:g} Hz') for r in runs]
     rows = []
     for key in ('subplane1', 'subplane2', 'both'):
         row = [f'arrival -> frame sent, {key}: p50 / p99 / max [us]']
@@ -220,30 +226,36 @@ def render(all_res):
          lambda r: ' / '.join(f'{r["command_arrivals_per_s"][s]:.0f}' for s in ('1', '2'))),
         ('setpoint frames sent per s (1 / 2)',
          lambda r: ' / '.join(f'{r["setpoint_frames_per_s"][s]:.0f}' for s in ('1', '2'))),
-        ('arrived commands superseded before a stream tick (1 / 2)',
+        ('arrived commands superseded before being sent (1 / 2)',
          lambda r: ' / '.join(str(r['commands_superseded'][s]) for s in ('1', '2'))),
     )
     for name, f in extra:
         rows.append([name] + [per(r, name, f) for r in runs])
     text = common.table(heads, rows)
     r0 = runs[0]
-    text += (f'\n\nTwo {r0["rate_hz"]:g} Hz command streams (RELIABLE, depth 10), bridge '
-             f'stream_rate_hz {r0["rate_hz"]:g}, PX4 attitude_thrust profile, UDP on 127.0.0.1, '
-             f'{r0["window_s"]:g} s window per configuration. A command is sent on the next tick '
-             f"of the bridge's stream timer, so the latency includes up to one stream period "
-             f'({1e3 / r0["rate_hz"]:.1f} ms); commands that never reach the callback were '
-             'dropped from the KEEP_LAST 10 subscription queue.')
+    text += (f'\n\nTwo {r0["rate_hz"]:g} Hz command streams (RELIABLE, depth 10), PX4 '
+             f'attitude_thrust profile, UDP on 127.0.0.1, {r0["window_s"]:g} s window per '
+             f'configuration. With the stream timer alone a command waits for its next tick '
+             f'(up to one stream period, {1e3 / r0["rate_hz"]:.1f} ms); on arrival it leaves '
+             f'from the subscription callback (at most max_send_rate_hz, 500 Hz). Commands '
+             'that never reach the callback were dropped from the KEEP_LAST 10 subscription '
+             'queue.')
     return text
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--seconds', type=float, default=8.0, help='measurement window [s]')
-    ap.add_argument('--rate', type=float, default=250.0, help='command and stream rate [Hz]')
-    ap.add_argument('--executors', default='shipped,multi,events',
-                    help="comma list of shipped (main()'s executor), multi, events")
+    ap.add_argument('--rate', type=float, default=250.0, help='command rate [Hz]')
+    ap.add_argument('--configs', default='shipped:arrival,shipped:timer,events:arrival',
+                    help="comma list of EXECUTOR:MODE, EXECUTOR shipped (main()'s executor), "
+                         'multi or events, MODE arrival (send_on_arrival) or timer (the stream '
+                         'timer alone at --rate)')
     args = ap.parse_args(argv)
-    runs = [run(args.seconds, args.rate, ex) for ex in args.executors.split(',') if ex]
+    runs = []
+    for spec in filter(None, args.configs.split(',')):
+        executor, _, mode = spec.partition(':')
+        runs.append(run(args.seconds, args.rate, executor, mode != 'timer'))
     res = {'runs': runs}
     common.emit('bridge', 'MAVLink bridge', render(res), res)
     return 0 if all('error' not in r for r in runs) else 1

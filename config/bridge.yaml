@@ -5,7 +5,9 @@
 # docs/mavlink_bridge.md explains every key; the values below are the defaults unless noted.
 /mavlink_bridge:
   ros__parameters:
-    stream_rate_hz: 50.0          # Hz, setpoint stream per subplane (>= 10; PX4 needs > 2)
+    stream_rate_hz: 50.0          # Hz, keep-alive setpoint stream per subplane (>= 10; PX4 > 2)
+    send_on_arrival: true         # send each command's setpoint when it arrives (else: timer)
+    max_send_rate_hz: 500.0       # Hz, cap of the on-arrival sends per subplane
     heartbeat_rate_hz: 1.0        # Hz, our HEARTBEAT (MAV_TYPE_ONBOARD_CONTROLLER)
     command_timeout_s: 0.2        # s, a command older than this is never sent (safe action)
     heartbeat_timeout_s: 3.0      # s, no autopilot HEARTBEAT for this long: link down

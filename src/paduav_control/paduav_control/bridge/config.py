@@ -66,6 +66,8 @@ class BridgeConfig:
     """Whole-bridge settings and the two subplanes."""
 
     stream_rate_hz: float = 50.0
+    send_on_arrival: bool = True
+    max_send_rate_hz: float = 500.0
     heartbeat_rate_hz: float = 1.0
     command_timeout_s: float = 0.2
     heartbeat_timeout_s: float = 3.0
@@ -151,9 +153,10 @@ KNOWN_SUBPLANE_KEYS = {
     'allow_unsigned', 'limits',
 }
 KNOWN_TOP_KEYS = {
-    'stream_rate_hz', 'heartbeat_rate_hz', 'command_timeout_s', 'heartbeat_timeout_s',
-    'body_attitude_timeout_s', 'ack_timeout_s', 'command_retries', 'mode_confirm_timeout_s',
-    'max_off_axis', 'status_rate_hz', 'subplane1', 'subplane2', 'config_file', 'use_sim_time',
+    'stream_rate_hz', 'send_on_arrival', 'max_send_rate_hz', 'heartbeat_rate_hz',
+    'command_timeout_s', 'heartbeat_timeout_s', 'body_attitude_timeout_s', 'ack_timeout_s',
+    'command_retries', 'mode_confirm_timeout_s', 'max_off_axis', 'status_rate_hz', 'subplane1',
+    'subplane2', 'config_file', 'use_sim_time',
 }
 
 
@@ -270,6 +273,9 @@ def config_from_tree(tree, base_dir=None):
     name = 'bridge'
     cfg = BridgeConfig(
         stream_rate_hz=_num(tree, 'stream_rate_hz', 50.0, name, MIN_STREAM_RATE_HZ, 500.0),
+        send_on_arrival=_bool(tree, 'send_on_arrival', True, name),
+        max_send_rate_hz=_num(tree, 'max_send_rate_hz', 500.0, name, MIN_STREAM_RATE_HZ,
+                              1000.0),
         heartbeat_rate_hz=_num(tree, 'heartbeat_rate_hz', 1.0, name, 0.2, 10.0),
         command_timeout_s=_num(tree, 'command_timeout_s', 0.2, name, 0.01, 0.9),
         heartbeat_timeout_s=_num(tree, 'heartbeat_timeout_s', 3.0, name, 0.2, 30.0),

@@ -138,6 +138,8 @@ class SubplaneLink:
         self.commands_received = 0
         self.commands_rejected = 0
         self.setpoints_sent = 0
+        self.arrival_sends = 0        # setpoints sent at a command's arrival (send_on_arrival)
+        self.last_stream_t = None     # when the last setpoint left [s, monotonic]
         self.saturations = 0
         self.safe_action_active = True
         self.safe_reason = 'no command yet'
@@ -330,7 +332,27 @@ class SubplaneLink:
             self.command_t = now
             self.command_setpoint = setpoint
             self.rejected_reason = ''
+            if self.bcfg.send_on_arrival and self.link_up:
+                self._send_on_arrival(now)
             return None
+
+    def _send_on_arrival(self, now):
+        """Send the new command's setpoint now, at most ``max_send_rate_hz``.
+
+        The stream timer stays the keep-alive and the staleness guard: it is pushed back one
+        stream period after this send, so with commands arriving faster than
+        ``stream_rate_hz`` every setpoint leaves on arrival and the timer never fires. A command
+        arriving sooner than ``1 / max_send_rate_hz`` after the last setpoint waits for the
+        timer, moved to the end of that gap (the newest command then goes out).
+        """
+        gap = 1.0 / self.bcfg.max_send_rate_hz
+        if self.last_stream_t is not None and now - self.last_stream_t < gap:
+            self.next_stream_t = min(self.next_stream_t, self.last_stream_t + gap)
+            return
+        self._stream(now)
+        if self.streaming:
+            self.arrival_sends += 1
+        self.next_stream_t = now + 1.0 / self.bcfg.stream_rate_hz
 
     # ----------------------------------------------------------------- commands out
     def send_command(self, command, params):
@@ -453,6 +475,7 @@ class SubplaneLink:
             return
         self._send(self._setpoint_message(setpoint, now))
         self.setpoints_sent += 1
+        self.last_stream_t = now
         self.last_sent_setpoint = setpoint
         self.streaming = True
 
