@@ -109,10 +109,18 @@ def _finite(x):
 
 
 def x_axis_error(R, theta, psi):
-    """Angle [rad] between the body x axis and the reference one ``Rz(psi) Ry(theta) e1``."""
-    ref = np.array([math.cos(psi) * math.cos(theta), math.sin(psi) * math.cos(theta),
-                    -math.sin(theta)])
-    return math.acos(max(-1.0, min(1.0, float(R[:, 0] @ ref))))
+    """Angle [rad] between the body x axis and the reference one ``Rz(psi) Ry(theta) e1``.
+
+    ``R``: the body-to-world rotation, (3, 3) or flat row-major (9,).
+    """
+    if isinstance(R, np.ndarray) and R.shape == (3, 3):
+        x0, x1, x2 = R[0, 0], R[1, 0], R[2, 0]
+    else:
+        x0, x1, x2 = R[0], R[3], R[6]
+    ct = math.cos(theta)
+    dot = float(x0) * (math.cos(psi) * ct) + float(x1) * (math.sin(psi) * ct) - \
+        float(x2) * math.sin(theta)
+    return math.acos(max(-1.0, min(1.0, dot)))
 
 
 def make_controller(params, name):
@@ -176,11 +184,9 @@ def run(scn, controller='singularity_free', params=None, duration=None, seed=0, 
         if cmds is not None:
             world.apply(cmds[0], cmds[1])
             last_cmds = cmds
-        s = world.true_state()
-        R = so3.quat_to_matrix(s.q)
-        T1, T2, tau1, tau2 = world.commanded  # as held by the plant (validated, clipped)
-        # the row is built from Python floats (no per-step numpy work); each value is the
-        # float64 the former np.concatenate row held, bit for bit
+        sp, sv, sq, sw, sb, sbd = world.state_lists()    # the true state at t, floats
+        T1, T2, tau1, tau2 = world.commanded_lists()  # as held by the plant (validated, clipped)
+        # the row is built from Python floats (no per-step numpy work)
         if out is not None:
             q_d = _floats(out.setpoint.q_d)
             F = _floats(getattr(out, 'force_world', _NAN3))
@@ -189,15 +195,15 @@ def run(scn, controller='singularity_free', params=None, duration=None, seed=0, 
             q_d = [math.nan] * 4 if not rows else rows[-1][11:15]
             F = tb = _NAN3
         b_d = [c.beta_d for c in cmds] if cmds is not None else _NAN2
-        sq = s.q.tolist()
         att = so3.quat_geodesic_error(q_d, sq) if _finite(q_d) else math.nan
-        dp = s.p - ref.p
-        perr = math.sqrt(float(dp.dot(dp)))     # np.linalg.norm's own formula
+        rp = _floats(ref.p)
+        d0, d1, d2 = sp[0] - rp[0], sp[1] - rp[1], sp[2] - rp[2]
+        perr = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         rows.append((
-            t, *s.p.tolist(), *_floats(ref.p), *sq, *q_d, *s.beta.tolist(), *b_d, T1, T2,
-            *tau1.tolist(), *tau2.tolist(), *s.v.tolist(), *_floats(ref.v), *s.omega.tolist(),
-            *s.beta_dot.tolist(), ref.theta, ref.psi, *F, *tb,
-            att, x_axis_error(R, ref.theta, ref.psi), perr, float(valid)))
+            t, *sp, *rp, *sq, *q_d, *sb, *b_d, T1, T2, *tau1, *tau2, *sv, *_floats(ref.v), *sw,
+            *sbd, ref.theta, ref.psi, *F, *tb,
+            att, x_axis_error(so3.quat_to_matrix_flat(sq), ref.theta, ref.psi), perr,
+            float(valid)))
         if not world.is_finite():
             diverged, diverged_at, reason = True, t, 'non-finite state'
             break

@@ -221,6 +221,16 @@ class SimWorld:
         return [R[0] * v[0] + R[1] * v[1] + R[2] * v[2], R[3] * v[0] + R[4] * v[1] + R[5] * v[2],
                 R[6] * v[0] + R[7] * v[1] + R[8] * v[2]]
 
+    def state_lists(self):
+        """The true state as new lists of floats ``(p, v, q, omega, beta, beta_dot)``.
+
+        The values of :meth:`true_state` (same units and frames) without building arrays: for
+        per-step logging.
+        """
+        z = self._zeta
+        return (list(self._p), self._world_velocity(), list(so3.matrix_flat_to_quat(self._R)),
+                z[3:6], list(self._beta), z[6:8])
+
     def true_state(self):
         """True state as BodyState (v world frame, omega body frame) stamped at ``t``."""
         v = self._zeta
@@ -233,8 +243,9 @@ class SimWorld:
         return np.array(self._R).reshape(3, 3)
 
     def is_finite(self):
-        """False once the state has a NaN or Inf."""
-        return all(map(math.isfinite, self._p + self._R + self._beta + self._zeta))
+        """False once the state has a NaN or Inf (or entries so large that their sum is)."""
+        x = sum(self._p) + sum(self._R) + sum(self._beta) + sum(self._zeta)
+        return x - x == 0.0     # NaN and +-Inf give NaN here
 
     def energy(self):
         """Total mechanical energy [J] of the true state."""
@@ -245,6 +256,11 @@ class SimWorld:
         """Held commands after validation and clipping ``(T1, T2, tau1 (3,), tau2 (3,))``."""
         c = self._cmd
         return c[0], c[1], np.array(c[2]), np.array(c[3])
+
+    def commanded_lists(self):
+        """:attr:`commanded` as floats and lists ``(T1, T2, tau1, tau2)`` (for logging)."""
+        c = self._cmd
+        return c[0], c[1], list(c[2]), list(c[3])
 
     @property
     def applied(self):
@@ -269,17 +285,22 @@ class SimWorld:
                 torque = torque.tolist()        # the usual case: the same floats, cheaper
             else:
                 torque = [float(x) for x in np.asarray(torque, dtype=float).reshape(3)]
-            if not (math.isfinite(thrust) and all(math.isfinite(x) for x in torque)):
+            isfinite = math.isfinite
+            if not (isfinite(thrust) and isfinite(torque[0]) and isfinite(torque[1]) and
+                    isfinite(torque[2])):
                 self.rejected += 1
                 return False
             vals.append((thrust, torque))
         new = []
+        clip = self.sim_cfg['clip_torque']
+        m0, m1, m2 = self.tau_max
         for thrust, torque in vals:
             tc = min(max(thrust, 0.0), self.t_max)
             if tc != thrust:
                 self.saturated += 1
-            if self.sim_cfg['clip_torque']:
-                torque = [min(max(x, -m), m) for x, m in zip(torque, self.tau_max)]
+            if clip:
+                torque = [min(max(torque[0], -m0), m0), min(max(torque[1], -m1), m1),
+                          min(max(torque[2], -m2), m2)]
             new.append((tc, tuple(torque)))
         self._cmd = [new[0][0], new[1][0], new[0][1], new[1][1]]
         return True

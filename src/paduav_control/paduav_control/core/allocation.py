@@ -54,7 +54,7 @@ from typing import NamedTuple, Optional, Tuple
 import numpy as np
 
 from .errors import check_finite, InvalidInput
-from .so3 import _exp, _log, _mat_to_quat, _mm, _mtm, _mtv, _ry, _rz
+from .so3 import _log, _mat_to_quat, _mm, _mtv, _ry, _rz
 from .types import AttitudeSetpoint
 
 
@@ -90,8 +90,18 @@ def _singularity_free(F, theta, psi, z3_prev, eps, max_step=None):
     ``max_step`` [rad] bounds the rotation of z3 from ``z3_prev`` (None: z3 = projection
     direction). Returns (R0d flat, F0, z3 (a, c), phibar, lag, zero_force).
     """
-    Rl = _mm(_rz(psi), _ry(theta))
-    fx, fy, fz = _mtv(Rl, F)
+    # R_l = Rz(psi) Ry(theta) (so3._mm(_rz(psi), _ry(theta)) written out: the same floats,
+    # signed zeros included; the product's zero terms only turn a -0.0 into 0.0, hence 0.0 - s)
+    cz, sz = math.cos(psi), math.sin(psi)
+    cy, sy = math.cos(theta), math.sin(theta)
+    l0, l1, l2 = cz * cy, 0.0 - sz, cz * sy + 0.0
+    l3, l4, l5 = sz * cy + 0.0, cz, sz * sy + 0.0
+    l6, l8 = 0.0 - sy, cy
+    # f = R_l^T F (so3._mtv; R_l[2][1] = 0)
+    x, y, z = F
+    fx = l0 * x + l3 * y + l6 * z
+    fy = l1 * x + l4 * y + 0.0 * z
+    fz = l2 * x + l5 * y + l8 * z
     pn = math.hypot(fx, fz)
     a, c = z3_prev
     lag = 0.0
@@ -102,7 +112,8 @@ def _singularity_free(F, theta, psi, z3_prev, eps, max_step=None):
         else:
             # signed angle from z3_prev to the projection direction, about e2
             ang = math.atan2(c * na - a * nc, a * na + c * nc)
-            lim = max_step * min(1.0, pn / eps)
+            lim = pn / eps
+            lim = max_step * (lim if lim < 1.0 else 1.0)     # min(1.0, pn / eps)
             if ang > lim:
                 step = lim
             elif ang < -lim:
@@ -123,10 +134,27 @@ def _singularity_free(F, theta, psi, z3_prev, eps, max_step=None):
     zero_force = fn < eps
     if zero_force:
         phibar *= fn / eps
-    Q = _exp((phibar * c, 0.0, -phibar * a))   # exp(phibar hat(z1)), z1 = (c, 0, -a)
-    R0d = _mm(Rl, Q)
-    fb = _mtv(Q, (fx, fy, fz))
-    return R0d, (fb[0], 0.0, fb[2]), (a, c), phibar, lag, zero_force
+    # Q = exp(phibar hat(z1)), z1 = (c, 0, -a): so3._exp((qx, 0.0, qz)) written out
+    qx, qz = phibar * c, -phibar * a
+    t2 = qx * qx + qz * qz
+    if t2 < 1e-8:
+        sa = 1.0 - t2 / 6.0
+        sb = 0.5 - t2 / 24.0
+    else:
+        t = math.sqrt(t2)
+        sa = math.sin(t) / t
+        sb = (1.0 - math.cos(t)) / t2
+    xx, zz, xy, xz, yz = qx * qx, qz * qz, qx * 0.0, qx * qz, 0.0 * qz
+    q0, q1, q2 = 1.0 - sb * zz, sb * xy - sa * qz, sb * xz + 0.0
+    q3, q4, q5 = sb * xy + sa * qz, 1.0 - sb * (xx + zz), sb * yz - sa * qx
+    q6, q7, q8 = sb * xz, sb * yz + sa * qx, 1.0 - sb * xx
+    # R_0,d = R_l Q (so3._mm; R_l[2][1] = 0) and F0 = Q^T f (so3._mtv; its y entry dropped)
+    R0d = (l0 * q0 + l1 * q3 + l2 * q6, l0 * q1 + l1 * q4 + l2 * q7, l0 * q2 + l1 * q5 + l2 * q8,
+           l3 * q0 + l4 * q3 + l5 * q6, l3 * q1 + l4 * q4 + l5 * q7, l3 * q2 + l4 * q5 + l5 * q8,
+           l6 * q0 + 0.0 * q3 + l8 * q6, l6 * q1 + 0.0 * q4 + l8 * q7,
+           l6 * q2 + 0.0 * q5 + l8 * q8)
+    return (R0d, (q0 * fx + q3 * fy + q6 * fz, 0.0, q2 * fx + q5 * fy + q8 * fz), (a, c), phibar,
+            lag, zero_force)
 
 
 def allocate_singularity_free(F_nograv, theta, psi, z3_prev=None, force_eps=0.1, dt=None,
@@ -175,14 +203,6 @@ def _baseline(F, theta, psi):
     return R0d, (fx, 0.0, c * fz - s * fy), phi
 
 
-def _clip_norm(v, vmax):
-    n = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-    if n > vmax:
-        k = vmax / n
-        return (v[0] * k, v[1] * k, v[2] * k)
-    return v
-
-
 class _AllocatorBase:
     """Shared interface: gravity compensation, filtered SO(3) derivative, numpy wrapping."""
 
@@ -209,6 +229,7 @@ class _AllocatorBase:
         return AllocationMemory()
 
     def _solve(self, F, theta, psi, memory, dt):
+        """(R0d, F0, z3, phibar, roll, z3_lag, zero_force) of one allocation (subclasses)."""
         raise NotImplementedError
 
     def update_fast(self, F_ext_d, theta, psi, memory, dt):
@@ -217,24 +238,55 @@ class _AllocatorBase:
         No input checks (the caller checks); the setpoint's rates are in the new memory.
         """
         F = (F_ext_d[0], F_ext_d[1], F_ext_d[2] + self.mass * self.gravity)
-        R0d, F0, mem = self._solve(F, theta, psi, memory, dt)
+        R0d, F0, z3, phibar, roll, lag, zero_force = self._solve(F, theta, psi, memory, dt)
         Rp = memory.R_prev
         om, omd = memory.omega_d, memory.omega_dot_d
         if Rp is not None and dt > 0.0:
-            r = _log(_mtm(Rp, R0d))
-            raw = (r[0] / dt, r[1] / dt, r[2] / dt)
+            # r = vee(log(R_prev^T R_0,d)): so3._log(so3._mtm(Rp, R0d)) written out, the
+            # axis-from-the-symmetric-part branch (angle near pi) left to _log
+            a0, a1, a2, a3, a4, a5, a6, a7, a8 = Rp
+            b0, b1, b2, b3, b4, b5, b6, b7, b8 = R0d
+            m1 = a0 * b1 + a3 * b4 + a6 * b7
+            m2 = a0 * b2 + a3 * b5 + a6 * b8
+            m3 = a1 * b0 + a4 * b3 + a7 * b6
+            m5 = a1 * b2 + a4 * b5 + a7 * b8
+            m6 = a2 * b0 + a5 * b3 + a8 * b6
+            m7 = a2 * b1 + a5 * b4 + a8 * b7
+            m0 = a0 * b0 + a3 * b3 + a6 * b6
+            m4 = a1 * b1 + a4 * b4 + a7 * b7
+            m8 = a2 * b2 + a5 * b5 + a8 * b8
+            wx = 0.5 * (m7 - m5)
+            wy = 0.5 * (m2 - m6)
+            wz = 0.5 * (m3 - m1)
+            cs = 0.5 * (m0 + m4 + m8 - 1.0)
+            if cs > -0.99:
+                sn = math.sqrt(wx * wx + wy * wy + wz * wz)
+                k = 1.0 + sn * sn / 6.0 if sn < 1e-6 else math.atan2(sn, cs) / sn
+                rx, ry, rz = k * wx, k * wy, k * wz
+            else:
+                rx, ry, rz = _log((m0, m1, m2, m3, m4, m5, m6, m7, m8))
+            o0, o1, o2 = om
             al = dt / (self.omega_filter_tau + dt)
-            om_new = _clip_norm((om[0] + al * (raw[0] - om[0]), om[1] + al * (raw[1] - om[1]),
-                                 om[2] + al * (raw[2] - om[2])), self.omega_d_max)
-            rawd = ((om_new[0] - om[0]) / dt, (om_new[1] - om[1]) / dt,
-                    (om_new[2] - om[2]) / dt)
+            # filtered derivatives, each norm-clipped
+            n0 = o0 + al * (rx / dt - o0)
+            n1 = o1 + al * (ry / dt - o1)
+            n2 = o2 + al * (rz / dt - o2)
+            n = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+            if n > self.omega_d_max:
+                k = self.omega_d_max / n
+                n0, n1, n2 = n0 * k, n1 * k, n2 * k
+            d0, d1, d2 = omd
             al = dt / (self.omega_dot_filter_tau + dt)
-            omd = _clip_norm((omd[0] + al * (rawd[0] - omd[0]), omd[1] + al * (rawd[1] - omd[1]),
-                              omd[2] + al * (rawd[2] - omd[2])), self.omega_dot_d_max)
-            om = om_new
-        # AllocationMemory(...) rather than mem._replace(...): same fields, half the cost
-        return R0d, F0, AllocationMemory(mem.z3, R0d, om, omd, mem.phibar, mem.roll,
-                                         mem.z3_lag, mem.zero_force)
+            d0 = d0 + al * ((n0 - o0) / dt - d0)
+            d1 = d1 + al * ((n1 - o1) / dt - d1)
+            d2 = d2 + al * ((n2 - o2) / dt - d2)
+            n = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            if n > self.omega_dot_d_max:
+                k = self.omega_dot_d_max / n
+                d0, d1, d2 = d0 * k, d1 * k, d2 * k
+            om, omd = (n0, n1, n2), (d0, d1, d2)
+        # AllocationMemory(...) through _make: the same fields, half the cost
+        return R0d, F0, AllocationMemory._make((z3, R0d, om, omd, phibar, roll, lag, zero_force))
 
     def update(self, F_ext_d, ref, memory, dt):
         """Allocate the desired force to (R_0,d, F0) and the attitude feed-forward.
@@ -288,8 +340,7 @@ class FlatnessAllocator(_AllocatorBase):
         step = None if memory.R_prev is None or dt <= 0.0 else self.z3_rate_max * dt
         R0d, F0, z3, phibar, lag, zero_force = _singularity_free(
             F, theta, psi, memory.z3, self.force_eps, step)
-        return R0d, F0, AllocationMemory(z3, memory.R_prev, memory.omega_d, memory.omega_dot_d,
-                                         phibar, memory.roll, lag, zero_force)
+        return R0d, F0, z3, phibar, memory.roll, lag, zero_force
 
 
 class BaselineAllocator(_AllocatorBase):
@@ -300,6 +351,4 @@ class BaselineAllocator(_AllocatorBase):
 
     def _solve(self, F, theta, psi, memory, dt):
         R0d, F0, phi = _baseline(F, theta, psi)
-        return R0d, F0, AllocationMemory(memory.z3, memory.R_prev, memory.omega_d,
-                                         memory.omega_dot_d, memory.phibar, phi,
-                                         memory.z3_lag, memory.zero_force)
+        return R0d, F0, memory.z3, memory.phibar, phi, memory.z3_lag, memory.zero_force

@@ -5,7 +5,9 @@ baseline) -> hybrid attitude controller (eqs. 24-29, 55) -> thrust allocation (A
 eqs. 56-63) -> joint trackers (eq. 64) -> per-subplane commands, clipped and reported.
 
 The ROS nodes call the modules separately; this class runs them on plain floats (the modules'
-``update_fast`` forms) so that one step fits the 50 us budget of issue 7.
+``update_fast`` forms; the position controller, ``so3._quat_to_mat`` and the torque clipping
+written out in :meth:`PaduavController.update`, with the same arithmetic) so that one step fits
+the 50 us budget of issue 7.
 
 NaN policy: a NaN/Inf anywhere in the state, the reference or dt raises
 :class:`~paduav_control.core.errors.InvalidInput` BEFORE any memory is touched (the caller can
@@ -26,7 +28,7 @@ from .attitude import AttitudeMemory, HybridAttitudeController, residual_inertia
 from .errors import InvalidInput, NumericalError
 from .joint import JointTracker
 from .position import PositionController
-from .so3 import _mat_to_quat, _mm, _quat_to_mat, _ry
+from .so3 import _mat_to_quat, _mm, _ry
 from .thrust_allocation import ThrustAllocation, ThrustAllocator
 from .types import AttitudeSetpoint, SubplaneCommand
 
@@ -130,22 +132,17 @@ class _StepOutput(ControlOutput):
 
 
 _F64 = np.dtype(np.float64)
+_ND = np.ndarray
 
 
-def _floats(x):
-    """The entries of a state/reference field as a list of Python floats (hot path).
+class _Floats:
+    """``float(x[i])`` on indexing: how :meth:`PaduavController.update` reads a field.
 
-    A 1-D float64 array (the normal case) is read by one ``tolist()``, which gives exactly
-    ``float(x[i])``; anything else (a list, another dtype or shape) element by element as
-    ``float(x[i])``, so errors and values are those of the per-element reads.
+    A 1-D float64 array (the normal case) is read by one ``tolist()`` instead, which gives
+    exactly ``float(x[i])``; anything else (a list, another dtype or shape) through this class,
+    element by element as ``float(x[i])``, so errors and values are those of the per-element
+    reads.
     """
-    if type(x) is np.ndarray and x.dtype is _F64 and x.ndim == 1:
-        return x.tolist()
-    return _FloatSeq(x)
-
-
-class _FloatSeq:
-    """``float(x[i])`` on indexing (the fallback of :func:`_floats`)."""
 
     __slots__ = ('x',)
 
@@ -187,14 +184,6 @@ class _Command(SubplaneCommand):
         c, s = Ryb[0], Ryb[2]
         # subplane angular velocity in {S_i}: Ry(beta)^T omega_d + beta_dot e2
         return np.array((c * wd[0] - s * wd[2], wd[1] + self.beta_dot_d, s * wd[0] + c * wd[2]))
-
-
-def _clip(x, lim):
-    if x > lim:
-        return lim, True
-    if x < -lim:
-        return -lim, True
-    return x, False
 
 
 class PaduavController:
@@ -262,32 +251,61 @@ class PaduavController:
             A non-finite internal result (not expected).
         """
         try:
-            sp_, sv, sq, so, sb, sbd = (_floats(state.p), _floats(state.v), _floats(state.q),
-                                        _floats(state.omega), _floats(state.beta),
-                                        _floats(state.beta_dot))
-            rp, rv, ra = _floats(ref.p), _floats(ref.v), _floats(ref.a)
-            p = (sp_[0], sp_[1], sp_[2])
-            v = (sv[0], sv[1], sv[2])
-            q = (sq[0], sq[1], sq[2], sq[3])
+            # each field as Python floats (see _Floats)
+            x = state.p
+            sp_ = x.tolist() if type(x) is _ND and x.dtype is _F64 and x.ndim == 1 else _Floats(x)
+            x = state.v
+            sv = x.tolist() if type(x) is _ND and x.dtype is _F64 and x.ndim == 1 else _Floats(x)
+            x = state.q
+            sq = x.tolist() if type(x) is _ND and x.dtype is _F64 and x.ndim == 1 else _Floats(x)
+            x = state.omega
+            so = x.tolist() if type(x) is _ND and x.dtype is _F64 and x.ndim == 1 else _Floats(x)
+            x = state.beta
+            sb = x.tolist() if type(x) is _ND and x.dtype is _F64 and x.ndim == 1 else _Floats(x)
+            x = state.beta_dot
+            sbd = x.tolist() if type(x) is _ND and x.dtype is _F64 and x.ndim == 1 else _Floats(x)
+            x = ref.p
+            rp = x.tolist() if type(x) is _ND and x.dtype is _F64 and x.ndim == 1 else _Floats(x)
+            x = ref.v
+            rv = x.tolist() if type(x) is _ND and x.dtype is _F64 and x.ndim == 1 else _Floats(x)
+            x = ref.a
+            ra = x.tolist() if type(x) is _ND and x.dtype is _F64 and x.ndim == 1 else _Floats(x)
+            px, py, pz = sp_[0], sp_[1], sp_[2]
+            vx, vy, vz = sv[0], sv[1], sv[2]
+            qx, qy, qz, qw = sq[0], sq[1], sq[2], sq[3]
             om = (so[0], so[1], so[2])
             beta = (sb[0], sb[1])
-            bdot = (sbd[0], sbd[1])
-            pd = (rp[0], rp[1], rp[2])
-            vd = (rv[0], rv[1], rv[2])
-            ad = (ra[0], ra[1], ra[2])
+            bdot0, bdot1 = sbd[0], sbd[1]
+            pdx, pdy, pdz = rp[0], rp[1], rp[2]
+            vdx, vdy, vdz = rv[0], rv[1], rv[2]
+            adx, ady, adz = ra[0], ra[1], ra[2]
             theta, psi, dt = float(ref.theta), float(ref.psi), float(dt)
         except (TypeError, ValueError, IndexError) as exc:
             raise InvalidInput(f'malformed state or reference: {exc}') from exc
-        total = (sum(p) + sum(v) + sum(q) + sum(om) + sum(beta) + sum(bdot) + sum(pd) + sum(vd)
-                 + sum(ad) + theta + psi + dt)
+        total = (px + py + pz + vx + vy + vz + qx + qy + qz + qw + om[0] + om[1] + om[2]
+                 + beta[0] + beta[1] + bdot0 + bdot1 + pdx + pdy + pdz + vdx + vdy + vdz + adx
+                 + ady + adz + theta + psi + dt)
         if total - total != 0.0:
             self._raise_nonfinite(state, ref, dt)
-        if q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3] < 1e-12:
+        if qx * qx + qy * qy + qz * qz + qw * qw < 1e-12:
             raise InvalidInput('state.q has zero norm')
 
-        F = self.position.update_tuple(p, v, pd, vd, ad)
+        # PositionController.update_tuple written out (eq. 55)
+        pos = self.position
+        m, kp, kv = pos.mass, pos.k_p, pos.k_v
+        F = (m * (adx - kp[0] * (px - pdx) - kv[0] * (vx - vdx)),
+             m * (ady - kp[1] * (py - pdy) - kv[1] * (vy - vdy)),
+             m * (adz - kp[2] * (pz - pdz) - kv[2] * (vz - vdz)))
         R0d, F0, amem = self.allocator.update_fast(F, theta, psi, self.alloc_memory, dt)
-        R = _quat_to_mat(q)
+        # so3._quat_to_mat written out
+        n = qx * qx + qy * qy + qz * qz + qw * qw
+        s = 2.0 / n
+        xx, yy, zz = s * qx * qx, s * qy * qy, s * qz * qz
+        xy, xz, yz = s * qx * qy, s * qx * qz, s * qy * qz
+        wx, wy, wz = s * qw * qx, s * qw * qy, s * qw * qz
+        R = (1.0 - yy - zz, xy - wz, xz + wy,
+             xy + wz, 1.0 - xx - zz, yz - wx,
+             xz - wy, yz + wx, 1.0 - xx - yy)
         tau, attmem = self.attitude.update_fast(R, om, R0d, amem.omega_d, amem.omega_dot_d,
                                                 self.att_memory)
         tmem = self.thrust_memory
@@ -296,16 +314,35 @@ class PaduavController:
         r, tmem = self.thrust.update_fast(F0[0], F0[2], tau[0], tau[1], tau[2], tmem, dt)
         T1, T2, b1, b2, bd1, bd2, t1x, t2x, t1z, t2z, sat1, sat2 = r[:12]
         ju = self.joint.update_one
-        t1y = ju(beta[0], bdot[0], b1, bd1)
-        t2y = ju(beta[1], bdot[1], b2, bd2)
+        t1y = ju(beta[0], bdot0, b1, bd1)
+        t2y = ju(beta[1], bdot1, b2, bd2)
+        # each torque clipped to +-torque_max (reported)
         tmx, tmy, tmz = self.torque_max
-        t1x, s1x = _clip(t1x, tmx)
-        t1y, s1y = _clip(t1y, tmy)
-        t1z, s1z = _clip(t1z, tmz)
-        t2x, s2x = _clip(t2x, tmx)
-        t2y, s2y = _clip(t2y, tmy)
-        t2z, s2z = _clip(t2z, tmz)
-        torque_sat = s1x or s1y or s1z or s2x or s2y or s2z
+        torque_sat = False
+        if t1x > tmx:
+            t1x, torque_sat = tmx, True
+        elif t1x < -tmx:
+            t1x, torque_sat = -tmx, True
+        if t1y > tmy:
+            t1y, torque_sat = tmy, True
+        elif t1y < -tmy:
+            t1y, torque_sat = -tmy, True
+        if t1z > tmz:
+            t1z, torque_sat = tmz, True
+        elif t1z < -tmz:
+            t1z, torque_sat = -tmz, True
+        if t2x > tmx:
+            t2x, torque_sat = tmx, True
+        elif t2x < -tmx:
+            t2x, torque_sat = -tmx, True
+        if t2y > tmy:
+            t2y, torque_sat = tmy, True
+        elif t2y < -tmy:
+            t2y, torque_sat = -tmy, True
+        if t2z > tmz:
+            t2z, torque_sat = tmz, True
+        elif t2z < -tmz:
+            t2z, torque_sat = -tmz, True
         thrust_sat = sat1 or sat2
         wd = amem.omega_d
         wdd = amem.omega_dot_d

@@ -5,9 +5,11 @@ Two layers:
 * the public functions (``hat``, ``exp_so3``, ...) take and return ``numpy`` arrays;
 * the private ``_*`` helpers work on plain Python floats: 3-vectors are tuples, 3x3 matrices are
   flat row-major 9-tuples ``(r00, r01, r02, r10, ..., r22)``. The controllers' hot path uses
-  them, because for fixed-size 3x3 math a numpy call costs about 1 us of overhead and a SciPy
-  ``Rotation`` construction about 10-20 us, which would not fit the 50 us control step
-  (measured figures in ``docs/conventions.md``). SciPy ``Rotation`` is used as the independent
+  them (the allocation and the attitude controller write the products and ``_log`` out in
+  line, with the same arithmetic: ``test/test_core_hotpath.py``), because for fixed-size 3x3
+  math a numpy call costs about 1 us of overhead and a SciPy ``Rotation`` construction about
+  10-20 us, which would not fit the 50 us control step (measured figures in
+  ``docs/conventions.md``). SciPy ``Rotation`` is used as the independent
   reference in the tests (quaternion and Euler conversions are cross-checked against it).
 
 Conventions (docs/conventions.md): ``R`` maps body to world; quaternions are (x, y, z, w),

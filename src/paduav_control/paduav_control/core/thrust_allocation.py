@@ -103,10 +103,14 @@ def _cost(t, F, a, b, p1, p2, w):
 
 def _grad(t, F, a, b, p1, p2, reg, half):
     """J'(t)/2 and J''(t)/2 of the regular (smooth) case."""
-    # the angle errors of _cost, inlined (hot path)
     s = F - t
     e1 = (math.atan2(t, a) - p1 + _PI) % _TWO_PI - _PI
     e2 = (math.atan2(s, b) - p2 + _PI) % _TWO_PI - _PI
+    return _grad_e(t, s, e1, e2, a, b, reg, half)
+
+
+def _grad_e(t, s, e1, e2, a, b, reg, half):
+    """:func:`_grad` from the angle errors ``e1``, ``e2`` of ``_cost`` at t (s = F - t)."""
     r1 = t * t + a * a + 1e-18     # [N^2]; guards T_i = 0 exactly
     r2 = s * s + b * b + 1e-18
     g = e1 * a / r1 - e2 * b / r2 + reg * (t - half)
@@ -114,11 +118,14 @@ def _grad(t, F, a, b, p1, p2, reg, half):
     return g, h
 
 
-def _newton_bracket(lo, hi, t, F, a, b, p1, p2, reg, half):
-    """Safeguarded Newton on J' in [lo, hi]; keeps J'(lo) < 0 < J'(hi) (a local minimum)."""
+def _newton_bracket(lo, hi, t, g, h, F, a, b, p1, p2, reg, half):
+    """Safeguarded Newton on J' in [lo, hi]; keeps J'(lo) < 0 < J'(hi) (a local minimum).
+
+    ``g, h`` are :func:`_grad` at the start ``t`` (the caller has the angle errors there).
+    Returns (t, iterations), one iteration per evaluation of J' (the start's included).
+    """
     it = 0
     for it in range(1, 60):
-        g, h = _grad(t, F, a, b, p1, p2, reg, half)
         if g > 0.0 or (g == 0.0 and h <= 0.0):    # a stationary maximum counts as 'right'
             hi = t
         elif g < 0.0:
@@ -142,6 +149,14 @@ def _newton_bracket(lo, hi, t, F, a, b, p1, p2, reg, half):
             t = tn
             break
         t = tn
+        # _grad(t, ...) inlined (hot path)
+        s = F - t
+        e1 = (math.atan2(t, a) - p1 + _PI) % _TWO_PI - _PI
+        e2 = (math.atan2(s, b) - p2 + _PI) % _TWO_PI - _PI
+        r1 = t * t + a * a + 1e-18
+        r2 = s * s + b * b + 1e-18
+        g = e1 * a / r1 - e2 * b / r2 + reg * (t - half)
+        h = a * (a - 2.0 * e1 * t) / (r1 * r1) + b * (b - 2.0 * e2 * s) / (r2 * r2) + reg
     return t, it
 
 
@@ -164,62 +179,107 @@ def min_dbeta_split(F, a, b, p1, p2, reg):
     worse than any of the three candidates (hence than eq. 59's equal split) and is a local
     minimum unless a candidate itself is returned; not always the global minimum.
     """
+    return _min_dbeta(F, a, b, p1, p2, reg)[:2]
+
+
+def _min_dbeta(F, a, b, p1, p2, reg):
+    """:func:`min_dbeta_split` returning (t, iterations, e1, e2).
+
+    ``e1``, ``e2`` are the angle errors of :func:`_cost` at t, so the caller's new
+    ``beta_i = beta_i,prev + e_i`` needs no further atan2. Every cost, derivative and angle
+    error is evaluated once per point: the candidates' and the result's costs inline, the
+    derivatives at the start of the search from the start's angle errors (the arithmetic of
+    ``_cost`` / ``_grad``, in the same order, so the same floats).
+    """
     half = 0.5 * F
     tiny = 1e-9   # [N]: below, beta_i barely depends on t (treated by the fallback)
+    atan2 = math.atan2
     c1, c2 = math.cos(p1), math.sin(p1)
     t1 = a * c2 / c1 if a * c1 > 0.0 and abs(a) > tiny else None
     c1, c2 = math.cos(p2), math.sin(p2)
     t2 = F - b * c2 / c1 if b * c1 > 0.0 and abs(b) > tiny else None
     if t1 is not None and t2 is not None:
-        cands = sorted((t1, t2, half))
-        js = [_cost(c, F, a, b, p1, p2, reg)[0] for c in cands]
-        k = js.index(min(js))
-        c = cands[k]
-        g, _ = _grad(c, F, a, b, p1, p2, reg, half)
-        if g > 0.0 and c > cands[0]:
-            t, it = _newton_bracket(cands[0], c, c, F, a, b, p1, p2, reg, half)
-        elif g < 0.0 and c < cands[2]:
-            t, it = _newton_bracket(c, cands[2], c, F, a, b, p1, p2, reg, half)
-        elif g == 0.0 and c > cands[0]:     # possibly a stationary maximum: try downhill left
-            t, it = _newton_bracket(cands[0], c, c, F, a, b, p1, p2, reg, half)
-        elif g == 0.0 and c < cands[2]:
-            t, it = _newton_bracket(c, cands[2], c, F, a, b, p1, p2, reg, half)
+        # sorted((t1, t2, half)) as a stable three-element sort
+        x0, x1, x2 = t1, t2, half
+        if x0 > x1:
+            x0, x1 = x1, x0
+        if x1 > x2:
+            x1, x2 = x2, x1
+            if x0 > x1:
+                x0, x1 = x1, x0
+        # _cost at the three candidates, inlined
+        u1 = (atan2(x0, a) - p1 + _PI) % _TWO_PI - _PI
+        u2 = (atan2(F - x0, b) - p2 + _PI) % _TWO_PI - _PI
+        w = x0 - half
+        j0 = u1 * u1 + u2 * u2 + reg * w * w
+        v1 = (atan2(x1, a) - p1 + _PI) % _TWO_PI - _PI
+        v2 = (atan2(F - x1, b) - p2 + _PI) % _TWO_PI - _PI
+        w = x1 - half
+        j1 = v1 * v1 + v2 * v2 + reg * w * w
+        e1 = (atan2(x2, a) - p1 + _PI) % _TWO_PI - _PI
+        e2 = (atan2(F - x2, b) - p2 + _PI) % _TWO_PI - _PI
+        w = x2 - half
+        j2 = e1 * e1 + e2 * e2 + reg * w * w
+        # the first of the smallest (js.index(min(js)))
+        if j0 <= j1 and j0 <= j2:
+            c, jc, e1, e2 = x0, j0, u1, u2
+        elif j1 <= j2:
+            c, jc, e1, e2 = x1, j1, v1, v2
         else:
-            return c, 0
-        if _cost(t, F, a, b, p1, p2, reg)[0] > js[k]:
+            c, jc = x2, j2
+        g, h = _grad_e(c, F - c, e1, e2, a, b, reg, half)
+        if g > 0.0 and c > x0:
+            t, it = _newton_bracket(x0, c, c, g, h, F, a, b, p1, p2, reg, half)
+        elif g < 0.0 and c < x2:
+            t, it = _newton_bracket(c, x2, c, g, h, F, a, b, p1, p2, reg, half)
+        elif g == 0.0 and c > x0:     # possibly a stationary maximum: try downhill left
+            t, it = _newton_bracket(x0, c, c, g, h, F, a, b, p1, p2, reg, half)
+        elif g == 0.0 and c < x2:
+            t, it = _newton_bracket(c, x2, c, g, h, F, a, b, p1, p2, reg, half)
+        else:
+            return c, 0, e1, e2
+        # _cost(t, ...) inlined
+        f1 = (atan2(t, a) - p1 + _PI) % _TWO_PI - _PI
+        f2 = (atan2(F - t, b) - p2 + _PI) % _TWO_PI - _PI
+        w = t - half
+        if f1 * f1 + f2 * f2 + reg * w * w > jc:
             # J is not unimodal here: search each interval between the candidates as well
-            best, jb = c, js[k]
+            cands, js = (x0, x1, x2), (j0, j1, j2)
             for i in (0, 1):
                 lo, hi = cands[i], cands[i + 1]
                 if hi - lo <= 1e-12 * (1.0 + abs(lo)):
                     continue
-                x0 = lo if js[i] <= js[i + 1] else hi
-                x, n = _newton_bracket(lo, hi, x0, F, a, b, p1, p2, reg, half)
+                x = lo if js[i] <= js[i + 1] else hi
+                g, h = _grad(x, F, a, b, p1, p2, reg, half)
+                x, n = _newton_bracket(lo, hi, x, g, h, F, a, b, p1, p2, reg, half)
                 it += n
-                jx = _cost(x, F, a, b, p1, p2, reg)[0]
-                if jx < jb:
-                    best, jb = x, jx
-            return best, it
-        return t, it
+                jx, u1, u2 = _cost(x, F, a, b, p1, p2, reg)
+                if jx < jc:
+                    c, jc, e1, e2 = x, jx, u1, u2
+            return c, it, e1, e2
+        return t, it, f1, f2
+    # a subplane cannot reach its previous angle (T_iz ~ 0 or beyond +-pi/2, e.g. the
+    # vertical configuration): that term is monotone towards +-inf, the regulariser bounds
+    # the minimiser to |t - c| <= sqrt(J(c) / reg); search downhill from the best candidate
+    c = half
+    jc, e1, e2 = _cost(half, F, a, b, p1, p2, reg)
+    for x in (t1, t2):
+        if x is not None:
+            jx, u1, u2 = _cost(x, F, a, b, p1, p2, reg)
+            if jx < jc:
+                c, jc, e1, e2 = x, jx, u1, u2
+    r = math.sqrt(jc / reg) + 1e-9
+    g, h = _grad_e(c, F - c, e1, e2, a, b, reg, half)
+    if g > 0.0:
+        t, it = _newton_bracket(c - r, c, c, g, h, F, a, b, p1, p2, reg, half)
+    elif g < 0.0:
+        t, it = _newton_bracket(c, c + r, c, g, h, F, a, b, p1, p2, reg, half)
     else:
-        # a subplane cannot reach its previous angle (T_iz ~ 0 or beyond +-pi/2, e.g. the
-        # vertical configuration): that term is monotone towards +-inf, the regulariser bounds
-        # the minimiser to |t - c| <= sqrt(J(c) / reg); search downhill from the best candidate
-        cands = [half] + [x for x in (t1, t2) if x is not None]
-        js = [_cost(x, F, a, b, p1, p2, reg)[0] for x in cands]
-        k = js.index(min(js))
-        c = cands[k]
-        r = math.sqrt(js[k] / reg) + 1e-9
-        g, _ = _grad(c, F, a, b, p1, p2, reg, half)
-        if g > 0.0:
-            t, it = _newton_bracket(c - r, c, c, F, a, b, p1, p2, reg, half)
-        elif g < 0.0:
-            t, it = _newton_bracket(c, c + r, c, F, a, b, p1, p2, reg, half)
-        else:
-            return c, 0
-    if _cost(t, F, a, b, p1, p2, reg)[0] > js[k]:
-        return c, it
-    return t, it
+        return c, 0, e1, e2
+    jt, f1, f2 = _cost(t, F, a, b, p1, p2, reg)
+    if jt > jc:
+        return c, it, e1, e2
+    return t, it, f1, f2
 
 
 class ThrustAllocator:
@@ -265,14 +325,18 @@ class ThrustAllocator:
         p1, p2 = memory.beta
         if self.method == 'equal_split':
             t, it = 0.5 * fx, 0
+            t1x, t2x = t, fx - t
+            e1 = (math.atan2(t1x, a) - p1 + _PI) % _TWO_PI - _PI
+            e2 = (math.atan2(t2x, b) - p2 + _PI) % _TWO_PI - _PI
         else:
-            t, it = min_dbeta_split(fx, a, b, p1, p2, self._reg)
-        t1x, t2x = t, fx - t
+            # e_i: the wrapped angle errors at t, as below for the equal split
+            t, it, e1, e2 = _min_dbeta(fx, a, b, p1, p2, self._reg)
+            t1x, t2x = t, fx - t
         T1 = math.hypot(t1x, a)
         T2 = math.hypot(t2x, b)
         eps = self.thrust_eps
-        b1 = p1 + ((math.atan2(t1x, a) - p1 + _PI) % _TWO_PI - _PI) if T1 > eps else p1
-        b2 = p2 + ((math.atan2(t2x, b) - p2 + _PI) % _TWO_PI - _PI) if T2 > eps else p2
+        b1 = p1 + e1 if T1 > eps else p1
+        b2 = p2 + e2 if T2 > eps else p2
         tmax = self.thrust_max
         sat1, sat2 = T1 > tmax, T2 > tmax
         T1c = tmax if sat1 else T1
@@ -291,8 +355,8 @@ class ThrustAllocator:
                0.5 * (c1 * tbx - s1 * tbz), 0.5 * (c2 * tbx - s2 * tbz),
                0.5 * (s1 * tbx + c1 * tbz), 0.5 * (s2 * tbx + c2 * tbz),
                sat1, sat2, T1, T2, t1x, t2x, a, b)
-        return res, ThrustMemory(beta=(b1, b2), beta_dot=(bd1, bd2), initialized=True,
-                                 iterations=it)
+        # _make: the fields in order, without the keyword-argument __new__ (hot path)
+        return res, ThrustMemory._make(((b1, b2), (bd1, bd2), True, it))
 
     def update(self, force_body, tau_b, memory, dt):
         """Allocate a body wrench (Algorithm 1).
