@@ -181,3 +181,27 @@ def test_controller_step_matches_the_chain_of_update_fast_forms():
             tq = [max(-lim, min(lim, x)) for x, lim in zip(tq, c.torque_max)]
             assert repr(cmd.torque.tolist()) == repr(tq)
             assert repr((cmd.thrust, cmd.beta_d)) == repr((res[k], res[2 + k]))
+
+
+def test_logged_values_are_those_of_the_diagnostics():
+    """``ControlOutput.logged`` (raw, no arrays) equals the arrays' values.
+
+    Before and after the diagnostics were built; the eager dataclass gives the same through
+    the base method.
+    """
+    from paduav_control.core.controller import ControlOutput
+    params = load_params()
+    ctrl = PaduavController(params)
+    rnd = random.Random(9)
+    for i in range(300):
+        theta = min(0.01 * i, math.pi / 2)
+        q = np.array([0.0, math.sin(theta / 2), 0.0, math.cos(theta / 2)])
+        s = BodyState(p=np.array([rnd.gauss(0.0, 0.1) for _ in range(3)]), q=q, t=0.005 * i)
+        out = ctrl.update(s, FlatReference(theta=theta, t=0.005 * i), 0.005)
+        first = out.logged()
+        want = (out.setpoint.q_d.tolist(), out.force_world.tolist(), out.tau_body.tolist())
+        assert repr(first) == repr(want) and repr(out.logged()) == repr(want)
+        assert all(type(x) is float for part in first for x in part)
+        eager = ControlOutput(setpoint=out.setpoint, force_world=out.force_world,
+                              tau_body=out.tau_body)
+        assert repr(eager.logged()) == repr(want)

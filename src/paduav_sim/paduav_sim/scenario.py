@@ -188,9 +188,7 @@ def run(scn, controller='singularity_free', params=None, duration=None, seed=0, 
         T1, T2, tau1, tau2 = world.commanded_lists()  # as held by the plant (validated, clipped)
         # the row is built from Python floats (no per-step numpy work)
         if out is not None:
-            q_d = _floats(out.setpoint.q_d)
-            F = _floats(getattr(out, 'force_world', _NAN3))
-            tb = _floats(getattr(out, 'tau_body', _NAN3))
+            q_d, F, tb = out.logged()
         else:
             q_d = [math.nan] * 4 if not rows else rows[-1][11:15]
             F = tb = _NAN3

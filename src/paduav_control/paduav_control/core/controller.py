@@ -73,6 +73,14 @@ class ControlOutput:
     valid: bool = True
     t: float = 0.0
 
+    def logged(self):
+        """``(q_d (4), force_world (3), tau_body (3))`` as lists of floats, for per-step logs.
+
+        The values of ``setpoint.q_d``, ``force_world`` and ``tau_body`` (x, y, z, w; N, world;
+        N m, body), without building those arrays when they were not built yet.
+        """
+        return self.setpoint.q_d.tolist(), self.force_world.tolist(), self.tau_body.tolist()
+
 
 class _StepOutput(ControlOutput):
     """The :class:`ControlOutput` returned by :meth:`PaduavController.update`.
@@ -96,6 +104,13 @@ class _StepOutput(ControlOutput):
         self.valid = True
         self.t = t
         self._raw = raw
+
+    def logged(self):
+        """:meth:`ControlOutput.logged` from the step's raw values (no arrays built)."""
+        d = self.__dict__
+        raw = self._raw
+        q_d = d['setpoint'].q_d.tolist() if 'setpoint' in d else list(_mat_to_quat(raw[0]))
+        return q_d, list(raw[5]), list(raw[7])
 
     @cached_property
     def setpoint(self):
