@@ -144,6 +144,36 @@ def test_odometry_with_nan_or_bad_quaternion_is_rejected(field, value):
     assert info.value.kind in ('nonfinite', 'value')
 
 
+def test_finite_vector_plain_float_path_keeps_the_numpy_rules():
+    out = common.finite_vector((1.0, 2, '3.5'), 3, 'x')
+    assert isinstance(out, np.ndarray) and out.dtype == float and out.tolist() == [1.0, 2.0, 3.5]
+    big = common.finite_vector([1e308, 1e308, -1e308], 3, 'x')   # finite, though the sum is not
+    assert big.tolist() == [1e308, 1e308, -1e308]
+    assert common.finite_vector([[1.0, 2.0]], 2, 'x').tolist() == [1.0, 2.0]  # NumPy path
+    assert common.finite_scalar(2, 'x') == 2.0
+    for bad, kind in (([1.0, math.nan, 2.0], 'nonfinite'), ((math.inf, 0.0, 0.0), 'nonfinite'),
+                      ([1.0, -math.inf, math.inf], 'nonfinite'), ([1.0, 2.0], 'size'),
+                      ([None, 1.0, 2.0], 'nonfinite'), (['a', 1.0, 2.0], 'value')):
+        with pytest.raises(common.Rejected) as info:
+            common.finite_vector(bad, 3, 'x')
+        assert info.value.kind == kind, bad
+    with pytest.raises(common.Rejected) as info:
+        common.finite_scalar(math.nan, 'command.thrust')
+    assert info.value.kind == 'nonfinite' and 'command.thrust' in str(info.value)
+
+
+def test_command_informative_fields_are_sanitised_not_rejected():
+    from paduav_control.core.types import SubplaneCommand
+    from paduav_msgs.msg import SubplaneCommand as CmdMsg
+    msg = common.command_to_msg(SubplaneCommand(subplane=1, thrust=1.0), 5, CmdMsg)
+    msg.orientation_desired.w = math.nan
+    msg.angular_velocity_desired.x = math.inf
+    msg.angular_velocity_desired.y = math.nan
+    _, cmd = common.msg_to_command(msg, 1)
+    assert cmd.q_d.tolist() == [0.0, 0.0, 0.0, 1.0]
+    assert np.all(np.isfinite(cmd.omega_d)) and cmd.omega_d[1] == 0.0
+
+
 def test_joint_states_by_name_any_order_and_wrong_sizes_rejected():
     msg = JointState(name=['other', 'beta2', 'beta1'], position=[9.0, 0.2, 0.1],
                      velocity=[9.0, -0.2, -0.1])

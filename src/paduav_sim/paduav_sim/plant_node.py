@@ -5,8 +5,9 @@ sensor noise). It is the clock of the graph: every node runs on the sim time it 
 
 Each control period (``sim.control_rate_hz``) at sim time t_k the plant publishes
 ``/paduav/odom`` and ``/paduav/joint_states`` (``SimWorld.sense()``: noisy, UNDELAYED, stamped
-t_k; each subscriber applies its own configured delay), the true state on
-``/paduav/sim/ground_truth/{odom,joint_states}`` and ``/clock`` = t_k. Then:
+t_k; each subscriber applies its own configured delay), ``/clock`` = t_k and the true state on
+``/paduav/sim/ground_truth/{odom,joint_states}`` (built and published only while the topic has
+a subscriber, e.g. a recorder). Then:
 
 - lockstep (``nodes.plant.mode: lockstep``, default): it waits until the commands of both
   subplanes stamped t_k have arrived, applies them, advances one control period (physics
@@ -348,7 +349,6 @@ class PlantNode(PaduavNode):
         self.current_ns = ns
         self.fresh = {1: None, 2: None}
         sample = self.world.sense()
-        truth = self.world.true_state()
         self._step_msgs = []
         self._publish_sample(sample, ns)
         if self.k == 0:
@@ -356,12 +356,21 @@ class PlantNode(PaduavNode):
             # still holds the priming sample (DelayedSignal keeps the oldest one)
             for publisher, msg in self._prime_msgs:
                 self._publish(publisher, msg)
-        self._publish(self._pub_gt_odom, state_to_odom(truth, ns, Odometry))
-        self._publish(self._pub_gt_joints, arrays_to_joint_state(ns, truth.beta,
-                                                                 truth.beta_dot, JointState))
         clock = ClockMsg()
         clock.clock = ns_to_stamp(ns)
         self._publish(self._pub_clock, clock)
+        # The ground truth is for recorders only: published after /clock, off the loop's
+        # critical path, and only built when something subscribes to it (a message nobody
+        # subscribes to reaches no one: VOLATILE durability).
+        gt_odom = self._pub_gt_odom.get_subscription_count() > 0
+        gt_joints = self._pub_gt_joints.get_subscription_count() > 0
+        if gt_odom or gt_joints:
+            truth = self.world.true_state()
+            if gt_odom:
+                self._publish(self._pub_gt_odom, state_to_odom(truth, ns, Odometry))
+            if gt_joints:
+                self._publish(self._pub_gt_joints, arrays_to_joint_state(
+                    ns, truth.beta, truth.beta_dot, JointState))
         self._published_wall = time.monotonic()
         self.waiting = True
 

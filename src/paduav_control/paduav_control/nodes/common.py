@@ -20,7 +20,7 @@ import numpy as np
 
 from paduav_control.core.delay import DelayLine
 from paduav_control.core.params import Gains, params_from_tree
-from paduav_control.core.so3 import quat_to_matrix
+from paduav_control.core.so3 import quat_to_matrix, quat_to_matrix_flat
 from paduav_control.core.types import AttitudeSetpoint, BodyState, FlatReference, SubplaneCommand
 
 try:  # ROS pieces are imported lazily so the pure helpers stay testable without rclpy.
@@ -128,8 +128,34 @@ class Rejected(ValueError):
         self.detail = detail
 
 
+def _finite_list(values, n, what):
+    """``values`` (a list or tuple of numbers) as a list of ``n`` finite floats.
+
+    The checks of :func:`finite_vector` in plain Python (a NumPy call on 3-4 floats costs more
+    than the check): raises :class:`Rejected` on a wrong size or a NaN/Inf, and returns None
+    when ``values`` is not a flat list or tuple of numbers, for the NumPy path to decide.
+    """
+    if not isinstance(values, (list, tuple)):
+        return None
+    try:
+        out = [float(v) for v in values]
+    except (TypeError, ValueError):
+        return None
+    if len(out) != n:
+        raise Rejected('size', f'{what}: expected {n} values, got {len(out)}')
+    # NaN and +-Inf propagate into the sum; a finite sum proves every value finite (a sum that
+    # overflows is rechecked value by value, so large finite values pass as with NumPy).
+    total = sum(out)
+    if total - total != 0.0 and not all(map(math.isfinite, out)):
+        raise Rejected('nonfinite', f'{what}: NaN or Inf in {out}')
+    return out
+
+
 def finite_vector(values, n, what):
     """Return ``values`` as a float (n,) array or raise :class:`Rejected`."""
+    out = _finite_list(values, n, what)
+    if out is not None:
+        return np.array(out)
     try:
         arr = np.asarray(values, dtype=float).reshape(-1)
     except (TypeError, ValueError) as exc:
@@ -143,13 +169,14 @@ def finite_vector(values, n, what):
 
 def finite_scalar(value, what):
     """Return ``value`` as a finite float or raise :class:`Rejected`."""
-    return float(finite_vector([value], 1, what)[0])
+    out = _finite_list([value], 1, what)
+    return out[0] if out is not None else float(finite_vector([value], 1, what)[0])
 
 
 def unit_quaternion(values, what='orientation'):
     """Validate and normalise a quaternion (x, y, z, w); reject norms far from 1."""
     q = finite_vector(values, 4, what)
-    norm = float(np.linalg.norm(q))
+    norm = math.sqrt(q.dot(q))  # np.linalg.norm's own computation, without its overhead
     if not 0.9 < norm < 1.1:
         raise Rejected('value', f'{what}: quaternion norm {norm:.3g} is not 1')
     return q / norm
@@ -172,7 +199,8 @@ def _xyz(vec):
 
 
 def _set_xyz(vec, values):
-    vec.x, vec.y, vec.z = (float(v) for v in values)
+    x, y, z = values
+    vec.x, vec.y, vec.z = float(x), float(y), float(z)
 
 
 def _quat(msg):
@@ -180,7 +208,8 @@ def _quat(msg):
 
 
 def _set_quat(msg, q):
-    msg.x, msg.y, msg.z, msg.w = (float(v) for v in q)
+    x, y, z, w = q
+    msg.x, msg.y, msg.z, msg.w = float(x), float(y), float(z), float(w)
 
 
 def odom_to_state(msg):
@@ -190,11 +219,13 @@ def odom_to_state(msg):
     world frame. Raises :class:`Rejected` on NaN/Inf or a non-unit quaternion.
     """
     ns = stamp_to_ns(msg.header.stamp)
-    p = finite_vector(_xyz(msg.pose.pose.position), 3, 'odom.pose.position')
-    q = unit_quaternion(_quat(msg.pose.pose.orientation), 'odom.pose.orientation')
-    v_body = finite_vector(_xyz(msg.twist.twist.linear), 3, 'odom.twist.linear')
-    omega = finite_vector(_xyz(msg.twist.twist.angular), 3, 'odom.twist.angular')
-    v = quat_to_matrix(q) @ v_body
+    pose, twist = msg.pose.pose, msg.twist.twist
+    p = finite_vector(_xyz(pose.position), 3, 'odom.pose.position')
+    q = unit_quaternion(_quat(pose.orientation), 'odom.pose.orientation')
+    v_body = finite_vector(_xyz(twist.linear), 3, 'odom.twist.linear')
+    omega = finite_vector(_xyz(twist.angular), 3, 'odom.twist.angular')
+    # the same NumPy product as always (BLAS rounding), on the rotation of the core's helper
+    v = np.array(quat_to_matrix_flat(tuple(q.tolist()))).reshape(3, 3) @ v_body
     return ns, BodyState(p=p, v=v, q=q, omega=omega, t=ns_to_sec(ns))
 
 
@@ -339,15 +370,18 @@ def msg_to_command(msg, subplane=None):
         raise Rejected('value', f'command.thrust {thrust} < 0')
     beta = finite_vector([msg.joint_angle_desired, msg.joint_rate_desired], 2,
                          'command.joint_desired')
-    q = np.array(_quat(msg.orientation_desired), dtype=float)
-    if not (np.all(np.isfinite(q)) and np.linalg.norm(q) > 0.5):
-        q = np.array([0.0, 0.0, 0.0, 1.0])  # informative field only: never used to actuate
+    q = _quat(msg.orientation_desired)
+    if not (all(map(math.isfinite, q)) and math.sqrt(np.dot(q, q)) > 0.5):
+        q = [0.0, 0.0, 0.0, 1.0]  # informative field only: never used to actuate
+    omega_d = _xyz(msg.angular_velocity_desired)
+    if not all(map(math.isfinite, omega_d)):
+        omega_d = np.nan_to_num(np.array(omega_d, dtype=float))
     cmd = SubplaneCommand(
         subplane=int(msg.subplane), thrust=thrust,
         torque=finite_vector(_xyz(msg.torque), 3, 'command.torque'),
-        beta_d=beta[0], beta_dot_d=beta[1], q_d=q,
-        omega_d=np.nan_to_num(np.array(_xyz(msg.angular_velocity_desired), dtype=float)),
-        saturated=bool(msg.saturated), t=ns_to_sec(ns))
+        beta_d=beta[0], beta_dot_d=beta[1], q_d=np.array(q, dtype=float),
+        omega_d=np.array(omega_d, dtype=float), saturated=bool(msg.saturated),
+        t=ns_to_sec(ns))
     return ns, cmd
 
 
@@ -914,7 +948,8 @@ def spin_nodes(factories, args=None, until_finished=False, help_text=None):
     args : list of str, optional
         Command line (``sys.argv`` when None); ``--executor {single,events}`` is honoured.
     until_finished : bool
-        Return as soon as any node sets ``finished`` (the plant at the end of a run).
+        Return as soon as any node sets ``finished`` (the plant at the end of a run) and every
+        node with ``drains_after_run`` (the recorder) has finished too.
 
     Returns
     -------
@@ -945,8 +980,12 @@ def spin_nodes(factories, args=None, until_finished=False, help_text=None):
             executor.add_node(node)
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.2)
-            if any(getattr(n, 'finished', False) for n in nodes):
-                if until_finished or all(getattr(n, 'finished', False) for n in nodes):
+            done = [getattr(n, 'finished', False) for n in nodes]
+            if any(done):
+                # a node that drains after the run (the recorder) is waited for
+                draining = any(getattr(n, 'drains_after_run', False) and not d
+                               for n, d in zip(nodes, done))
+                if (until_finished and not draining) or all(done):
                     break
         codes = [getattr(n, 'exit_code', 0) for n in nodes]
         code = next((c for c in codes if c), 0)

@@ -22,6 +22,7 @@ import argparse
 import glob
 import os
 import sys
+import time
 
 from paduav_control.nodes.common import (
     joint_state_to_arrays,
@@ -96,18 +97,43 @@ def open_writer(path, storage='mcap'):
     return writer
 
 
+RECORDER_DEPTH = 1000  # messages per topic the recorder's subscriptions can hold back
+DRAIN_QUIET = 0.5      # s (wall): after the run ends, close once nothing came for this long
+DRAIN_MAX = 10.0       # s (wall): and at the latest this long after the run's end
+
+
 try:
-    from paduav_control.nodes.common import data_qos, PaduavNode, spin_nodes, split_executor_arg
+    from paduav_control.nodes.common import (
+        data_qos,
+        PaduavNode,
+        spin_nodes,
+        split_executor_arg,
+        steady_clock,
+    )
 
     class RecorderNode(PaduavNode):
-        """Write every message of :data:`RECORD_TOPICS` to a rosbag2 bag (receive time, sim)."""
+        """Write every message of :data:`RECORD_TOPICS` to a rosbag2 bag (receive time, sim).
+
+        A recorder that falls behind (a loaded machine, a slow disk) loses nothing: its
+        subscriptions hold up to :data:`RECORDER_DEPTH` messages per topic (the publishers'
+        depth is ``nodes.qos_depth``; DDS moves samples into the reader's queue whatever the
+        executor is doing). When the plant announces the end of the run
+        (``/paduav/sim/run_finished``) it writes what is still queued and then finishes by
+        itself (nothing for :data:`DRAIN_QUIET`, at most :data:`DRAIN_MAX`), so the bag is
+        complete before anyone stops the process.
+        """
 
         def __init__(self, bag, storage='mcap', topics=RECORD_TOPICS, **kwargs):
             super().__init__('recorder', (), **kwargs)
             self.bag = bag
             store = make_typestore()
             self._writer = open_writer(bag, storage)
-            qos = data_qos(self.p('nodes.qos_depth'))
+            qos = data_qos(max(int(self.p('nodes.qos_depth')), RECORDER_DEPTH))
+            self.finished = False
+            self.drains_after_run = True   # spin_nodes waits for it in a composed process
+            self._last_write = time.monotonic()
+            self._end_seen = None
+            self.create_timer(0.05, self._check_drained, clock=steady_clock())
             self._connections = {}
             for topic, type_name in topics:
                 resolved = self.resolve_topic_name(topic)
@@ -122,7 +148,19 @@ try:
         def _write(self, conn, data):
             stamp = max(0, self.get_clock().now().nanoseconds)
             self._writer.write(conn, stamp, data)
+            self._last_write = time.monotonic()
             self.count('written')
+
+        def _check_drained(self):
+            if self.finished or self.run_finished_at is None:
+                return
+            now = time.monotonic()
+            if self._end_seen is None:
+                self._end_seen = now
+            if now - self._last_write >= DRAIN_QUIET or now - self._end_seen >= DRAIN_MAX:
+                self.get_logger().info(f'run finished: {self.counters["written"]} messages '
+                                       'written, closing the bag')
+                self.finished = True
 
         def close(self):
             """Close the bag (writes metadata.yaml)."""

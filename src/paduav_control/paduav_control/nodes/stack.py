@@ -42,6 +42,7 @@ NODE_MODULES = (
 DELAY_KEYS = ('position', 'velocity', 'attitude', 'angular_velocity', 'joint_angle',
               'joint_rate')
 EXIT_NODE_DIED = 2
+RECORDER_DRAIN_WAIT = 15.0  # s (wall): the recorder's own drain, at most 10 s, plus margin
 EXIT_INTERRUPTED = 130
 
 
@@ -204,6 +205,14 @@ class Supervisor:
                     continue
                 if name == main or len(self.procs) == 1:
                     self.log(f'{name} finished with exit code {code}')
+                    rec = self.procs.get('recorder')
+                    if rec is not None and name != 'recorder':
+                        # it writes what is still queued and closes the bag by itself once
+                        # the run's end is announced; a signal only if it does not
+                        try:
+                            rec.wait(timeout=RECORDER_DRAIN_WAIT)
+                        except subprocess.TimeoutExpired:
+                            self.log('recorder still running: stopping it')
                     self.stop_all(first=[n for n in self.procs if n == 'recorder'])
                     return code
                 self.log(f'ERROR: {name} died with exit code {code}; stopping the run')
