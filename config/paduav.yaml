@@ -75,6 +75,8 @@
       plant:                      # plant_simulator node (paduav_sim.plant_node)
         mode: lockstep            # lockstep (deterministic) | realtime (wall-clock pacing)
         command_timeout: 2.0      # s (wall), lockstep: wait for a step's commands, then report
+        resend_after: 0.5         # s (wall), lockstep: publish a step once more when its
+                                  # commands are late (a lost message); 0 never
         timeout_action: hold_last  # command after a timeout / for a stale command: hold_last | zero
         max_consecutive_timeouts: 5  # abort the run (exit 3) after this many in a row; 0 never
         max_command_age: 0.05     # s (sim), realtime: an older command is stale

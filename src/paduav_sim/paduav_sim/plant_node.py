@@ -143,6 +143,10 @@ PLANT_SPECS = [
     ParamSpec('nodes.plant.command_timeout', 2.0, 'lockstep: wall time to wait for the '
               'commands of a step before reporting a timeout', 's', 0.0, 3600.0,
               low_open=True),
+    ParamSpec('nodes.plant.resend_after', 0.5, 'lockstep: wall time after which a step whose '
+              'commands have not all arrived is published once more (a message lost from a '
+              'full queue; nodes that already answered repeat their answer); 0 disables',
+              's', 0.0, 3600.0),
     ParamSpec('nodes.plant.timeout_action', 'hold_last', 'command used after a timeout or '
               'for a stale command', '', choices=('hold_last', 'zero')),
     ParamSpec('nodes.plant.max_consecutive_timeouts', 5, 'abort the run after this many '
@@ -250,6 +254,7 @@ class PlantNode(PaduavNode):
         self.current_ns = None
         self.waiting = False
         self.fresh = {1: None, 2: None}     # commands stamped current_ns
+        self._resent = False                # the current step was published a second time
         self.last_valid = {1: None, 2: None}  # newest valid command received
         self._applied = (SubplaneCommand(subplane=1), SubplaneCommand(subplane=2))
         self.latest = {1: None, 2: None}   # realtime: newest command per subplane
@@ -348,6 +353,7 @@ class PlantNode(PaduavNode):
         ns = sec_to_ns(t)
         self.current_ns = ns
         self.fresh = {1: None, 2: None}
+        self._resent = False
         sample = self.world.sense()
         self._step_msgs = []
         self._publish_sample(sample, ns)
@@ -434,7 +440,23 @@ class PlantNode(PaduavNode):
             return
         now = time.monotonic()
         waited = now - self._published_wall
-        if waited < self.p('nodes.plant.command_timeout'):
+        timeout = self.p('nodes.plant.command_timeout')
+        resend = self.p('nodes.plant.resend_after')
+        if self.k > 0 and not self._resent and 0.0 < resend <= waited < timeout:
+            # A lost message (e.g. a subscription queue overflowed while its node was
+            # starved of CPU) would otherwise cost a timeout and a held command: publish the
+            # same step again; the nodes that answered repeat their answer, the others
+            # compute it now, so the run stays the deterministic one.
+            self._resent = True
+            missing = [i for i in (1, 2) if self.fresh[i] is None]
+            self.count('step_resends')
+            self.get_logger().warn(f't = {self.world.t:.3f} s: no command from subplane '
+                                   f'{" and ".join(str(i) for i in missing)} after '
+                                   f'{waited:.2f} s (wall): sending the step again')
+            for publisher, msg in self._step_msgs:
+                publisher.publish(msg)
+            return
+        if waited < timeout:
             return
         missing = [i for i in (1, 2) if self.fresh[i] is None]
         if self.k == 0 and now - self.wall_start < self.p('nodes.plant.startup_timeout'):
