@@ -364,10 +364,10 @@ class SimWorld:
             if resample and self.t >= self._dist_next - 1e-12:
                 self._update_disturbance()
             k = n - done
-            if resample:
+            nxt = self._dist_next - 1e-12
+            if resample and math.isfinite(nxt):   # (never fires at an Inf/NaN time, as above)
                 # j: the first later step at which the check above fires (the same float
                 # comparison as the Python loop's); this chunk stops before it
-                nxt = self._dist_next - 1e-12
                 t0, s0 = self._t0, self._steps
                 j = max(1, math.ceil((nxt - t0) / h) - s0)
                 while j > 1 and t0 + (s0 + j - 1) * h >= nxt:

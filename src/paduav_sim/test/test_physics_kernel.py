@@ -175,3 +175,16 @@ def test_without_the_kernel_auto_warns_and_compiled_is_a_clear_error(monkeypatch
 def test_kernel_is_the_installed_extension():
     """The workspace build compiled it (a missing compiler must fail here, not fall back)."""
     assert _physics.__file__.endswith('.so')
+
+
+@pytest.mark.parametrize('period', [math.inf, math.nan])
+def test_a_never_due_resampling_behaves_as_the_reference(period):
+    """A resample period of Inf (or NaN) never resamples, in both backends, and never hangs."""
+    extra = {'disturbance': {'force_std': 0.3, 'resample_period': period}}
+    worlds = [_world(b, **extra) for b in ('python', 'compiled')]
+    for w in worlds:
+        w.apply(SubplaneCommand(thrust=9.0), SubplaneCommand(thrust=9.0))
+        w.advance(0.05)
+    a, b = (w.true_state() for w in worlds)
+    assert np.array_equal(a.p, b.p) and np.array_equal(a.q, b.q)
+    assert worlds[0]._dist_force == worlds[1]._dist_force
