@@ -137,7 +137,7 @@ static void accel(const double *k, const double *R, const double *beta, const do
     out[7] = fb2 / k[C_JYY2] - aly;
 }
 
-/* out = R exp(hat(t)) (integrator.py _mul_exp). */
+/* out = R exp(hat(t)) (integrator.py mul_exp). */
 static void mul_exp(const double *r, double tx, double ty, double tz, double *out)
 {
     double t2 = tx * tx + ty * ty + tz * tz;

@@ -275,7 +275,7 @@ class PaduavDynamics:
         ``(M_ww - sum J_iyy e2 e2^T - hat(s)^T hat(s) / m_L) alpha =
         f_w - e2 sum f_bi - s x f_v / m_L``.
         """
-        vx, vy, vz, wx, wy, wz, bd1, bd2 = zeta
+        vx, vy, vz, wx, wy, wz = zeta[0:6]
         t1, t2, tau1, tau2, fd, nd = u
         mL = self.m_total
         sx, sy, sz = self._s
@@ -292,97 +292,54 @@ class PaduavDynamics:
         fwx = (sy * gbz - sz * gby) - (wy * jbz * wz - wz * jby * wy)
         fwy = (sz * gbx - sx * gbz) - (wz * jbx * wx - wx * jbz * wz)
         fwz = (sx * gby - sy * gbx) - (wx * jby * wy - wy * jbx * wx)
-        # the two subplanes, written out (no loop: same arithmetic, same order)
-        pc1, pc2 = self._pc
-        m1, m2 = self.m_sub
-        js1, js2 = self._Jsub
+        # the two subplanes (each statement in the order the compiled kernel repeats)
         mwxx = mwzz = mwxz = 0.0
-        # subplane 1: c, sn = cos, sin beta_1
-        c = math.cos(beta[0])
-        sn = math.sin(beta[0])
-        px, py, pz = pc1
-        mk = m1
-        ja, jb_, jc = js1
-        bd = bd1
-        # C_w of the translation of body k: p_k x m_k (w x v_k), v_k = v + w x p_k
-        vkx = vx + (wy * pz - wz * py)
-        vky = vy + (wz * px - wx * pz)
-        vkz = vz + (wx * py - wy * px)
-        ax = mk * (wy * vkz - wz * vky)
-        ay = mk * (wz * vkx - wx * vkz)
-        az = mk * (wx * vky - wy * vkx)
-        fwx -= py * az - pz * ay
-        fwy -= pz * ax - px * az
-        fwz -= px * ay - py * ax
-        # rotation of subplane k in {S_k}: u = Ry^T w, w_k = (ux, lam, uz), lam = wy + bd
-        ux = c * wx - sn * wz
-        uz = sn * wx + c * wz
-        lam = wy + bd
-        # h = J_k alpha_bias + w_k x J_k w_k, alpha_bias = u x (bd e2) = (-uz bd, 0, ux bd)
-        hx = -ja * uz * bd + (jc - jb_) * lam * uz
-        hy = (ja - jc) * ux * uz
-        hz = jc * ux * bd + (jb_ - ja) * ux * lam
-        # thrust F_k = T_k (sin, 0, cos) at p_k: Q_v += F_k, Q_w += p_k x F_k
-        fx = t1 * sn
-        fz = t1 * c
-        fvx += fx
-        fvz += fz
-        # Q_w += Ry tau_k, Q_beta_k = tau_ky; minus the bias Jw_k^T h: Ry (tau_k - h)
-        tx, ty, tz = tau1
-        dx = tx - hx
-        dy = ty - hy
-        dz = tz - hz
-        fwx += py * fz + c * dx + sn * dz
-        fwy += pz * fx - px * fz + dy
-        fwz += -py * fx - sn * dx + c * dz
-        fb1 = dy
-        # M_ww contribution of Ry J Ry^T without its yy entry
-        mwxx += ja * c * c + jc * sn * sn
-        mwzz += ja * sn * sn + jc * c * c
-        mwxz += (jc - ja) * sn * c
-        # subplane 2: c, sn = cos, sin beta_2
-        c = math.cos(beta[1])
-        sn = math.sin(beta[1])
-        px, py, pz = pc2
-        mk = m2
-        ja, jb_, jc = js2
-        bd = bd2
-        # C_w of the translation of body k: p_k x m_k (w x v_k), v_k = v + w x p_k
-        vkx = vx + (wy * pz - wz * py)
-        vky = vy + (wz * px - wx * pz)
-        vkz = vz + (wx * py - wy * px)
-        ax = mk * (wy * vkz - wz * vky)
-        ay = mk * (wz * vkx - wx * vkz)
-        az = mk * (wx * vky - wy * vkx)
-        fwx -= py * az - pz * ay
-        fwy -= pz * ax - px * az
-        fwz -= px * ay - py * ax
-        # rotation of subplane k in {S_k}: u = Ry^T w, w_k = (ux, lam, uz), lam = wy + bd
-        ux = c * wx - sn * wz
-        uz = sn * wx + c * wz
-        lam = wy + bd
-        # h = J_k alpha_bias + w_k x J_k w_k, alpha_bias = u x (bd e2) = (-uz bd, 0, ux bd)
-        hx = -ja * uz * bd + (jc - jb_) * lam * uz
-        hy = (ja - jc) * ux * uz
-        hz = jc * ux * bd + (jb_ - ja) * ux * lam
-        # thrust F_k = T_k (sin, 0, cos) at p_k: Q_v += F_k, Q_w += p_k x F_k
-        fx = t2 * sn
-        fz = t2 * c
-        fvx += fx
-        fvz += fz
-        # Q_w += Ry tau_k, Q_beta_k = tau_ky; minus the bias Jw_k^T h: Ry (tau_k - h)
-        tx, ty, tz = tau2
-        dx = tx - hx
-        dy = ty - hy
-        dz = tz - hz
-        fwx += py * fz + c * dx + sn * dz
-        fwy += pz * fx - px * fz + dy
-        fwz += -py * fx - sn * dx + c * dz
-        fb2 = dy
-        # M_ww contribution of Ry J Ry^T without its yy entry
-        mwxx += ja * c * c + jc * sn * sn
-        mwzz += ja * sn * sn + jc * c * c
-        mwxz += (jc - ja) * sn * c
+        fb = [0.0, 0.0]
+        for k in (0, 1):
+            c = math.cos(beta[k])
+            sn = math.sin(beta[k])
+            px, py, pz = self._pc[k]
+            mk = self.m_sub[k]
+            ja, jb_, jc = self._Jsub[k]
+            bd = zeta[6 + k]
+            thrust = t1 if k == 0 else t2
+            tx, ty, tz = tau1 if k == 0 else tau2
+            # C_w of the translation of body k: p_k x m_k (w x v_k), v_k = v + w x p_k
+            vkx = vx + (wy * pz - wz * py)
+            vky = vy + (wz * px - wx * pz)
+            vkz = vz + (wx * py - wy * px)
+            ax = mk * (wy * vkz - wz * vky)
+            ay = mk * (wz * vkx - wx * vkz)
+            az = mk * (wx * vky - wy * vkx)
+            fwx -= py * az - pz * ay
+            fwy -= pz * ax - px * az
+            fwz -= px * ay - py * ax
+            # rotation of subplane k in {S_k}: u = Ry^T w, w_k = (ux, lam, uz), lam = wy + bd
+            ux = c * wx - sn * wz
+            uz = sn * wx + c * wz
+            lam = wy + bd
+            # h = J_k alpha_bias + w_k x J_k w_k, alpha_bias = u x (bd e2) = (-uz bd, 0, ux bd)
+            hx = -ja * uz * bd + (jc - jb_) * lam * uz
+            hy = (ja - jc) * ux * uz
+            hz = jc * ux * bd + (jb_ - ja) * ux * lam
+            # thrust F_k = T_k (sin, 0, cos) at p_k: Q_v += F_k, Q_w += p_k x F_k
+            fx = thrust * sn
+            fz = thrust * c
+            fvx += fx
+            fvz += fz
+            # Q_w += Ry tau_k, Q_beta_k = tau_ky; minus the bias Jw_k^T h: Ry (tau_k - h)
+            dx = tx - hx
+            dy = ty - hy
+            dz = tz - hz
+            fwx += py * fz + c * dx + sn * dz
+            fwy += pz * fx - px * fz + dy
+            fwz += -py * fx - sn * dx + c * dz
+            fb[k] = dy
+            # M_ww contribution of Ry J Ry^T without its yy entry
+            mwxx += ja * c * c + jc * sn * sn
+            mwzz += ja * sn * sn + jc * c * c
+            mwxz += (jc - ja) * sn * c
+        fb1, fb2 = fb
         if fd is not None:
             fvx += R[0] * fd[0] + R[3] * fd[1] + R[6] * fd[2]
             fvy += R[1] * fd[0] + R[4] * fd[1] + R[7] * fd[2]

@@ -17,8 +17,8 @@ The state is kept as flat lists of Python floats (the hot path avoids NumPy call
 import math
 
 
-def expm_so3(tx, ty, tz):
-    """Rodrigues ``exp(hat(theta))`` (eq. 20) as 9 floats, row-major."""
+def _exp_entries(tx, ty, tz):
+    """The 9 entries (row-major) of Rodrigues' ``exp(hat(theta))`` (eq. 20)."""
     t2 = tx * tx + ty * ty + tz * tz
     if t2 < 1e-12:
         a = 1.0 - t2 / 6.0
@@ -27,22 +27,14 @@ def expm_so3(tx, ty, tz):
         t = math.sqrt(t2)
         a = math.sin(t) / t
         b = (1.0 - math.cos(t)) / t2
-    return [1.0 - b * (ty * ty + tz * tz), -a * tz + b * tx * ty, a * ty + b * tx * tz,
+    return (1.0 - b * (ty * ty + tz * tz), -a * tz + b * tx * ty, a * ty + b * tx * tz,
             a * tz + b * tx * ty, 1.0 - b * (tx * tx + tz * tz), -a * tx + b * ty * tz,
-            -a * ty + b * tx * tz, a * tx + b * ty * tz, 1.0 - b * (tx * tx + ty * ty)]
+            -a * ty + b * tx * tz, a * tx + b * ty * tz, 1.0 - b * (tx * tx + ty * ty))
 
 
-def matmul3(a, b):
-    """Product of two row-major 3x3 matrices given as 9 floats."""
-    return [a[0] * b[0] + a[1] * b[3] + a[2] * b[6],
-            a[0] * b[1] + a[1] * b[4] + a[2] * b[7],
-            a[0] * b[2] + a[1] * b[5] + a[2] * b[8],
-            a[3] * b[0] + a[4] * b[3] + a[5] * b[6],
-            a[3] * b[1] + a[4] * b[4] + a[5] * b[7],
-            a[3] * b[2] + a[4] * b[5] + a[5] * b[8],
-            a[6] * b[0] + a[7] * b[3] + a[8] * b[6],
-            a[6] * b[1] + a[7] * b[4] + a[8] * b[7],
-            a[6] * b[2] + a[7] * b[5] + a[8] * b[8]]
+def expm_so3(tx, ty, tz):
+    """Rodrigues ``exp(hat(theta))`` (eq. 20) as 9 floats, row-major."""
+    return list(_exp_entries(tx, ty, tz))
 
 
 def _dexpinv(tx, ty, tz, wx, wy, wz):
@@ -55,25 +47,9 @@ def _dexpinv(tx, ty, tz, wx, wy, wz):
     return (wx + 0.5 * cx + ccx / 12.0, wy + 0.5 * cy + ccy / 12.0, wz + 0.5 * cz + ccz / 12.0)
 
 
-def _mul_exp(R, tx, ty, tz):
-    """``matmul3(R, expm_so3(tx, ty, tz))`` in one call, with the same arithmetic."""
-    t2 = tx * tx + ty * ty + tz * tz
-    if t2 < 1e-12:
-        a = 1.0 - t2 / 6.0
-        b = 0.5 - t2 / 24.0
-    else:
-        t = math.sqrt(t2)
-        a = math.sin(t) / t
-        b = (1.0 - math.cos(t)) / t2
-    e0 = 1.0 - b * (ty * ty + tz * tz)
-    e1 = -a * tz + b * tx * ty
-    e2 = a * ty + b * tx * tz
-    e3 = a * tz + b * tx * ty
-    e4 = 1.0 - b * (tx * tx + tz * tz)
-    e5 = -a * tx + b * ty * tz
-    e6 = -a * ty + b * tx * tz
-    e7 = a * tx + b * ty * tz
-    e8 = 1.0 - b * (tx * tx + ty * ty)
+def mul_exp(R, tx, ty, tz):
+    """``R exp(hat(theta))`` as 9 floats, row-major (``R``: 9 floats, row-major)."""
+    e0, e1, e2, e3, e4, e5, e6, e7, e8 = _exp_entries(tx, ty, tz)
     r0, r1, r2, r3, r4, r5, r6, r7, r8 = R
     return [r0 * e0 + r1 * e3 + r2 * e6, r0 * e1 + r1 * e4 + r2 * e7, r0 * e2 + r1 * e5 + r2 * e8,
             r3 * e0 + r4 * e3 + r5 * e6, r3 * e1 + r4 * e4 + r5 * e7, r3 * e2 + r4 * e5 + r5 * e8,
@@ -114,21 +90,21 @@ def rkmk4_step(accel, p, R, beta, zeta, u, h):
     a1 = accel(R, beta, zeta, u)
     # stage 2 (th1 = omega_n)
     t2x, t2y, t2z = hh * z3_, hh * z4_, hh * z5
-    R2 = _mul_exp(R, t2x, t2y, t2z)
+    R2 = mul_exp(R, t2x, t2y, t2z)
     z2 = [z0 + hh * a1[0], z1 + hh * a1[1], z2_ + hh * a1[2], z3_ + hh * a1[3],
           z4_ + hh * a1[4], z5 + hh * a1[5], z6 + hh * a1[6], z7 + hh * a1[7]]
     a2 = accel(R2, [b0 + hh * z6, b1 + hh * z7], z2, u)
     th2 = _dexpinv(t2x, t2y, t2z, z2[3], z2[4], z2[5])
     # stage 3
     t3x, t3y, t3z = hh * th2[0], hh * th2[1], hh * th2[2]
-    R3 = _mul_exp(R, t3x, t3y, t3z)
+    R3 = mul_exp(R, t3x, t3y, t3z)
     z3 = [z0 + hh * a2[0], z1 + hh * a2[1], z2_ + hh * a2[2], z3_ + hh * a2[3],
           z4_ + hh * a2[4], z5 + hh * a2[5], z6 + hh * a2[6], z7 + hh * a2[7]]
     a3 = accel(R3, [b0 + hh * z2[6], b1 + hh * z2[7]], z3, u)
     th3 = _dexpinv(t3x, t3y, t3z, z3[3], z3[4], z3[5])
     # stage 4
     t4x, t4y, t4z = h * th3[0], h * th3[1], h * th3[2]
-    R4 = _mul_exp(R, t4x, t4y, t4z)
+    R4 = mul_exp(R, t4x, t4y, t4z)
     z4 = [z0 + h * a3[0], z1 + h * a3[1], z2_ + h * a3[2], z3_ + h * a3[3],
           z4_ + h * a3[4], z5 + h * a3[5], z6 + h * a3[6], z7 + h * a3[7]]
     a4 = accel(R4, [b0 + h * z3[6], b1 + h * z3[7]], z4, u)
@@ -143,7 +119,7 @@ def rkmk4_step(accel, p, R, beta, zeta, u, h):
     p_new = [p[0] + h6 * ((((0.0 + q1[0]) + 2.0 * q2[0]) + 2.0 * q3[0]) + q4[0]),
              p[1] + h6 * ((((0.0 + q1[1]) + 2.0 * q2[1]) + 2.0 * q3[1]) + q4[1]),
              p[2] + h6 * ((((0.0 + q1[2]) + 2.0 * q2[2]) + 2.0 * q3[2]) + q4[2])]
-    R_new = _mul_exp(R, h6 * (z3_ + 2.0 * th2[0] + 2.0 * th3[0] + th4[0]),
+    R_new = mul_exp(R, h6 * (z3_ + 2.0 * th2[0] + 2.0 * th3[0] + th4[0]),
                      h6 * (z4_ + 2.0 * th2[1] + 2.0 * th3[1] + th4[1]),
                      h6 * (z5 + 2.0 * th2[2] + 2.0 * th3[2] + th4[2]))
     beta_new = [b0 + h6 * (z6 + 2.0 * z2[6] + 2.0 * z3[6] + z4[6]),

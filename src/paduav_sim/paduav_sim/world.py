@@ -26,7 +26,7 @@ from paduav_control.core.delay import DelayLine
 from paduav_control.core.types import BodyState
 
 from .dynamics import PaduavDynamics
-from .integrator import expm_so3, matmul3, rkmk4_step
+from .integrator import mul_exp, rkmk4_step
 
 try:  # the compiled kernel (setup.py builds it); the Python reference works without it
     from . import _physics
@@ -400,7 +400,7 @@ class SimWorld:
         e = (self.rng_noise.standard_normal(16) * std).tolist()
         p, b, z = self._p, self._beta, self._zeta
         v = self._world_velocity()
-        rm = matmul3(self._R, expm_so3(e[6], e[7], e[8]))
+        rm = mul_exp(self._R, e[6], e[7], e[8])
         # float sums, the same bits as the former array sums s.p + e[0:3] etc.
         return BodyState(p=np.array([p[0] + e[0], p[1] + e[1], p[2] + e[2]]),
                          v=np.array([v[0] + e[3], v[1] + e[4], v[2] + e[5]]),
