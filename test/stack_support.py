@@ -212,7 +212,7 @@ class Probe:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
-        from paduav_control.nodes.common import data_qos
+        from paduav_control.nodes.topics import data_qos
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=int(env['ROS_DOMAIN_ID']))
         self.node = rclpy.create_node(name, context=self.context)

@@ -126,7 +126,7 @@ def _garbage(now_ns):
     from nav_msgs.msg import Odometry
     from sensor_msgs.msg import JointState
 
-    from paduav_control.nodes.common import ns_to_stamp
+    from paduav_control.nodes.timing import ns_to_stamp
     from paduav_msgs.msg import AttitudeSetpoint, FlatReference, SubplaneCommand
     stamp = ns_to_stamp(now_ns)
     odom = Odometry()
@@ -163,7 +163,7 @@ def _garbage(now_ns):
 
 def test_malformed_messages_are_rejected_counted_and_harmless(tmp_path):
     require_ros()
-    from paduav_control.nodes.common import data_qos
+    from paduav_control.nodes.topics import data_qos
     env = private_env()
     out = tmp_path / 'run'
     duration, seed = 4.0, 1
@@ -248,9 +248,9 @@ _DROP_ONE = '''
 """Test hook (imported at start-up via PYTHONPATH): joint_tracker2 loses one command."""
 import os
 if os.environ.get('PADUAV_TEST_DROP_STAMP'):
-    from paduav_control.nodes import common as _common
+    from paduav_control.nodes import base_node as _base_node
 
-    _orig = _common.PaduavNode.send
+    _orig = _base_node.PaduavNode.send
     _stamp = int(os.environ['PADUAV_TEST_DROP_STAMP'])
     _done = []
 
@@ -264,7 +264,7 @@ if os.environ.get('PADUAV_TEST_DROP_STAMP'):
             return
         return _orig(self, ns, publisher, msg)
 
-    _common.PaduavNode.send = _send
+    _base_node.PaduavNode.send = _send
 '''
 
 

@@ -19,7 +19,7 @@ def test_recorded_bag_reproduces_the_outputs(tmp_path, storage, layout):
     pytest.importorskip('rosbags')
     from rosbags.rosbag2 import Reader
 
-    from paduav_sim.plant_node import outputs_from_bag
+    from paduav_sim.plant_outputs import outputs_from_bag
     out, bag = tmp_path / 'run', tmp_path / 'bag'
     extra = ['--composed'] if layout == 'composed' else []
     code, text = run_stack('--scenario', 'case2', '--duration', 3.0, '--seed', 4, '--out', out,

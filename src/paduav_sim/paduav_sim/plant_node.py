@@ -30,8 +30,6 @@ At the end (``nodes.plant.duration`` of sim time, divergence, abort or Ctrl-C) i
 the headless runner (:func:`paduav_sim.scenario.write_outputs`).
 """
 
-import math
-import os
 import sys
 import time
 
@@ -41,29 +39,15 @@ import numpy as np
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
-from paduav_control.core import so3
 from paduav_control.core.params import convert_degrees, params_from_tree
 from paduav_control.core.types import SubplaneCommand
-from paduav_control.nodes.common import (
-    arrays_to_joint_state,
-    data_qos,
-    msg_to_command,
-    msg_to_reference,
-    msg_to_setpoint,
-    msg_to_wrench,
-    ns_to_stamp,
-    PaduavNode,
-    ParamSpec,
-    Rejected,
-    run_status_qos,
-    sec_to_ns,
-    spin_nodes,
-    state_to_odom,
-    steady_clock,
-    TOPICS,
-    tree_from_values,
-    vehicle_specs,
-)
+from paduav_control.nodes.base_node import PaduavNode
+from paduav_control.nodes.conversions import msg_to_reference, msg_to_setpoint, msg_to_wrench
+from paduav_control.nodes.executors import spin_nodes
+from paduav_control.nodes.parameters import tree_from_values, vehicle_specs
+from paduav_control.nodes.timing import ns_to_stamp, sec_to_ns, steady_clock
+from paduav_control.nodes.topics import data_qos, run_status_qos, TOPICS
+from paduav_control.nodes.validation import Rejected
 from paduav_msgs.msg import (
     AttitudeSetpoint as AttitudeSetpointMsg,
     FlatReference as FlatReferenceMsg,
@@ -71,146 +55,18 @@ from paduav_msgs.msg import (
 )
 
 from . import scenario as headless
-from .world import (
-    DELAY_DEFAULTS,
-    DISTURBANCE_DEFAULTS,
-    NOISE_DEFAULTS,
-    PHYSICS_BACKENDS,
-    SIM_DEFAULTS,
-    SimWorld,
-)
+from .plant_lockstep import LockstepProtocol
+from .plant_outputs import from_bag_main, PlantOutputs
+from .plant_params import PLANT_SPECS, world_specs
+from .plant_realtime import RealtimePacing
+from .world import SimWorld
 
-PRIME_STAMP = -100.0  # s, stamp of the priming sample ("held since -inf")
 DRAIN_TIME = 0.3  # s (wall), wait for the last desired values before writing the outputs
 EXIT_DIVERGED = 1
 EXIT_ABORTED = 3
 
-NOISE_DEG = ('attitude', 'joint_angle')  # noise keys written in degrees in config/paduav.yaml
 
-
-def world_specs():
-    """Typed parameters of the ``sim``, ``delays``, ``noise`` and ``disturbance`` sections."""
-    specs = []
-    for key, value in SIM_DEFAULTS.items():
-        if key == 'physics_backend':
-            specs.append(ParamSpec('sim.physics_backend', str(value),
-                                   'plant simulator: RKMK4 substeps in the compiled kernel or '
-                                   'the pure-Python reference (same bits; auto = compiled '
-                                   'when built)', '', choices=PHYSICS_BACKENDS, read_only=True))
-            continue
-        default = bool(value) if isinstance(value, bool) else float(value)
-        specs.append(ParamSpec(f'sim.{key}', default, f'plant simulator: {key}', '',
-                               None if isinstance(value, bool) else 0.0, read_only=True))
-    for key, value in DELAY_DEFAULTS.items():
-        specs.append(ParamSpec(f'delays.{key}', float(value), f'feedback delay of {key} '
-                               '(recorded in the summary; applied by the subscribers)', 's',
-                               0.0, 10.0, read_only=True))
-    for key, value in NOISE_DEFAULTS.items():
-        if key in NOISE_DEG:
-            specs.append(ParamSpec(f'noise.{key}_deg', math.degrees(value),
-                                   f'measurement noise std of {key}', 'deg', 0.0,
-                                   read_only=True))
-        else:
-            specs.append(ParamSpec(f'noise.{key}', float(value),
-                                   f'measurement noise std of {key}', 'SI', 0.0,
-                                   read_only=True))
-    for key, value in DISTURBANCE_DEFAULTS.items():
-        if isinstance(value, list):
-            specs.append(ParamSpec(f'disturbance.{key}', [float(v) for v in value],
-                                   f'disturbance {key}', 'N or N m', length=3, read_only=True))
-        else:
-            specs.append(ParamSpec(f'disturbance.{key}', float(value), f'disturbance {key}',
-                                   'SI', 0.0, read_only=True))
-    return specs
-
-
-PLANT_SPECS = [
-    ParamSpec('nodes.plant.mode', 'lockstep', 'lockstep (deterministic) or realtime (wall '
-              'clock pacing)', '', choices=('lockstep', 'realtime'), read_only=True),
-    ParamSpec('nodes.plant.scenario', 'case1', 'scenario name or YAML path (initial state, '
-              'duration, summary)', read_only=True),
-    ParamSpec('nodes.plant.seed', 0, 'seed of the noise and disturbance generators', '',
-              0, 2 ** 31 - 1, read_only=True),
-    ParamSpec('nodes.plant.ideal', False, 'no noise, delays, disturbance or rotor lag',
-              read_only=True),
-    ParamSpec('nodes.plant.duration', -1.0, "simulated time to run; < 0: the scenario's; "
-              '0: until stopped', 's', -1.0, 1e6, read_only=True),
-    ParamSpec('nodes.plant.out_dir', '', 'write trajectory.csv, summary.json and plots here '
-              'at the end (empty: nothing)', read_only=True),
-    ParamSpec('nodes.plant.plots', True, 'also write the plots', read_only=True),
-    ParamSpec('nodes.controller', 'singularity_free', 'controller name, for the summary', '',
-              choices=('singularity_free', 'baseline'), read_only=True),
-    ParamSpec('nodes.plant.command_timeout', 2.0, 'lockstep: wall time to wait for the '
-              'commands of a step before reporting a timeout', 's', 0.0, 3600.0,
-              low_open=True),
-    ParamSpec('nodes.plant.resend_after', 0.5, 'lockstep: wall time after which a step whose '
-              'commands have not all arrived is published once more (a message lost from a '
-              'full queue; nodes that already answered repeat their answer); 0 disables',
-              's', 0.0, 3600.0),
-    ParamSpec('nodes.plant.timeout_action', 'hold_last', 'command used after a timeout or '
-              'for a stale command', '', choices=('hold_last', 'zero')),
-    ParamSpec('nodes.plant.max_consecutive_timeouts', 5, 'abort the run after this many '
-              'timeouts in a row (0: never)', '', 0, 1000000),
-    ParamSpec('nodes.plant.max_command_age', 0.05, 'realtime: a command older than this (sim '
-              'time) is stale', 's', 0.0, 10.0, low_open=True),
-    ParamSpec('nodes.plant.wait_for_graph', True, 'start only when every node of the stack '
-              'is connected', read_only=True),
-    ParamSpec('nodes.plant.extra_subscribers', 0, "subscribers besides the stack's that every "
-              'topic must have before the start (1 with a recorder)', '', 0, 100,
-              read_only=True),
-    ParamSpec('nodes.plant.startup_timeout', 60.0, 'wall time to wait for the graph before '
-              'starting anyway (reported)', 's', 0.0, 3600.0, read_only=True),
-    ParamSpec('nodes.plant.startup_settle', 0.5, 'wall time between the graph being complete '
-              'and the first step (endpoint matching)', 's', 0.0, 60.0, read_only=True),
-    ParamSpec('nodes.plant.stop_on_divergence', True, 'end the run on divergence like the '
-              'headless runner', read_only=True),
-]
-
-# Topics whose publishers and subscribers the lockstep start waits for: (topic, pubs, subs).
-GRAPH = (
-    (TOPICS['odom'], 1, 2), (TOPICS['joint_states'], 1, 3), (TOPICS['reference'], 1, 3),
-    (TOPICS['force_command'], 1, 2), (TOPICS['attitude_setpoint'], 1, 2),
-    (TOPICS['allocation'].format(i=1), 1, 1), (TOPICS['allocation'].format(i=2), 1, 1),
-    (TOPICS['command'].format(i=1), 1, 1), (TOPICS['command'].format(i=2), 1, 1),
-)
-
-
-def build_table(records, refs, setpoints, forces, wrenches, scn):
-    """Trajectory table (:data:`paduav_sim.scenario.COLUMNS`) from per-step records.
-
-    Parameters
-    ----------
-    records : list of (t, stamp ns, true BodyState, (cmd1, cmd2) applied, (T1, T2, tau1 (3,),
-        tau2 (3,)) as held by the plant, fresh bool)
-    refs, setpoints, forces, wrenches : dict stamp ns -> FlatReference, q_d (4,),
-        F_ext,d (3,), tau_b (3,), as received on the topics (the last one is held when a stamp
-        is missing; forces and torques are NaN then)
-    scn : scenario dict (its reference fills a missing first reference)
-    """
-    rows = []
-    last_ref, last_qd = None, np.full(4, np.nan)
-    nan3 = np.full(3, np.nan)
-    for t, ns, s, cmds, held, fresh in records:
-        ref = refs.get(ns, last_ref)
-        if ref is None:
-            ref = headless.refgen.from_config(scn.get('reference', {})).sample(t)
-        last_ref = ref
-        q_d = setpoints.get(ns, last_qd)
-        last_qd = q_d
-        R = so3.quat_to_matrix(s.q)
-        T1, T2, tau1, tau2 = held
-        att = so3.geodesic_error(so3.quat_to_matrix(q_d), R) \
-            if np.all(np.isfinite(q_d)) else np.nan
-        rows.append(np.concatenate([
-            [t], s.p, ref.p, s.q, q_d, s.beta, [cmds[0].beta_d, cmds[1].beta_d], [T1, T2],
-            tau1, tau2, s.v, ref.v, s.omega, s.beta_dot, [ref.theta, ref.psi],
-            forces.get(ns, nan3), wrenches.get(ns, nan3),
-            [att, headless.x_axis_error(R, ref.theta, ref.psi),
-             float(np.linalg.norm(s.p - ref.p)), float(fresh)]]))
-    return {name: np.array([r[i] for r in rows]) for i, name in enumerate(headless.COLUMNS)}
-
-
-class PlantNode(PaduavNode):
+class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PaduavNode):
     """The simulated PADUAV as a ROS node (see the module docstring)."""
 
     def __init__(self, **kwargs):
@@ -287,123 +143,8 @@ class PlantNode(PaduavNode):
             f'{1.0 / self.dt:g} Hz control / {1.0 / self.world.h:g} Hz physics '
             f'({self.world.physics_backend})')
 
-    # ---------------------------------------------------------------- start-up
-    def graph_missing(self):
-        """Topics of :data:`GRAPH` that lack a publisher or subscriber (empty when ready)."""
-        missing = []
-        extra = int(self.p('nodes.plant.extra_subscribers'))
-        for topic, pubs, subs in GRAPH:
-            subs += extra
-            n_pub = self.count_publishers(topic)
-            n_sub = self.count_subscribers(topic)
-            if n_pub < pubs or n_sub < subs:
-                missing.append(f'{topic} ({n_pub}/{pubs} pub, {n_sub}/{subs} sub)')
-        # the plant's own endpoints must also be matched (not only discovered)
-        for pub, need in ((self._pub_odom, 2), (self._pub_joints, 3), (self._pub_clock, 1),
-                          (self._pub_gt_odom, 0), (self._pub_gt_joints, 0)):
-            need += extra
-            if pub.get_subscription_count() < need:
-                missing.append(f'{pub.topic_name} matched by {pub.get_subscription_count()}/'
-                               f'{need}')
-        return missing
-
-    def _try_start(self):
-        now = time.monotonic()
-        missing = self.graph_missing() if self.p('nodes.plant.wait_for_graph') else []
-        if missing and now - self._startup_wall < self.p('nodes.plant.startup_timeout'):
-            self.set_status(0, 'waiting for the graph: ' + '; '.join(missing))
-            self._graph_ok_since = None
-            return
-        if missing:
-            self.count('startup_incomplete')
-            self.get_logger().error('starting with an incomplete graph: ' + '; '.join(missing))
-        elif self._graph_ok_since is None:
-            self._graph_ok_since = now
-            return
-        elif now - self._graph_ok_since < self.p('nodes.plant.startup_settle'):
-            return
-        self._start_timer.cancel()
-        self.set_status(0, 'running')
-        self.get_logger().info(f'graph complete: starting the {self.mode} run')
-        self.wall_start = time.monotonic()
-        self._publish_prime()
-        self._publish_step()
-        if self.mode == 'realtime':
-            self._rt_timer = self.create_timer(self.dt, self._realtime_tick,
-                                               clock=steady_clock())
-
-    # ---------------------------------------------------------------- publishing
-    def _publish(self, publisher, msg):
-        publisher.publish(msg)
-        self._step_msgs.append((publisher, msg))
-
-    def _publish_sample(self, sample, ns):
-        self._publish(self._pub_odom, state_to_odom(sample, ns, Odometry))
-        self._publish(self._pub_joints, arrays_to_joint_state(ns, sample.beta,
-                                                              sample.beta_dot, JointState))
-
-    def _publish_prime(self):
-        self._step_msgs = []
-        self._publish_sample(self._prime, sec_to_ns(PRIME_STAMP))
-        self._prime_msgs = self._step_msgs
-
-    def _publish_step(self):
-        """Publish the state at the current time and wait for its commands."""
-        t = self.world.t
-        ns = sec_to_ns(t)
-        self.current_ns = ns
-        self.fresh = {1: None, 2: None}
-        self._resent = False
-        sample = self.world.sense()
-        self._step_msgs = []
-        self._publish_sample(sample, ns)
-        if self.k == 0:
-            # the priming sample again, after t_0's: a subscriber matched between the two
-            # still holds the priming sample (DelayedSignal keeps the oldest one)
-            for publisher, msg in self._prime_msgs:
-                self._publish(publisher, msg)
-        clock = ClockMsg()
-        clock.clock = ns_to_stamp(ns)
-        self._publish(self._pub_clock, clock)
-        # The ground truth is for recorders only: published after /clock, off the loop's
-        # critical path, and only built when something subscribes to it (a message nobody
-        # subscribes to reaches no one: VOLATILE durability).
-        gt_odom = self._pub_gt_odom.get_subscription_count() > 0
-        gt_joints = self._pub_gt_joints.get_subscription_count() > 0
-        if gt_odom or gt_joints:
-            truth = self.world.true_state()
-            if gt_odom:
-                self._publish(self._pub_gt_odom, state_to_odom(truth, ns, Odometry))
-            if gt_joints:
-                self._publish(self._pub_gt_joints, arrays_to_joint_state(
-                    ns, truth.beta, truth.beta_dot, JointState))
-        self._published_wall = time.monotonic()
-        self.waiting = True
 
     # ---------------------------------------------------------------- inputs
-    def _on_command(self, i, msg):
-        got = self.accept(f'command{i}', msg_to_command, msg, i)
-        if got is None:
-            return
-        ns, cmd = got
-        self.latest[i] = (ns, cmd)
-        self.last_valid[i] = cmd
-        if self.mode != 'lockstep':
-            return
-        if ns == self._stepped_ns:
-            self.count('commands_repeated')  # an answer to a re-sent step: already applied
-            return
-        if not self.waiting or ns != self.current_ns:
-            self.count('commands_late')
-            self.get_logger().warn(f'command{i} stamped {ns / 1e9:.3f} s ignored (waiting for '
-                                   f'{(self.current_ns or 0) / 1e9:.3f} s)',
-                                   throttle_duration_sec=1.0)
-            return
-        self.fresh[i] = cmd
-        if self.fresh[1] is not None and self.fresh[2] is not None:
-            self.consecutive_timeouts = 0
-            self._step(self.fresh[1], self.fresh[2], True)
-
     def _on_reference(self, msg):
         got = self.accept('reference', msg_to_reference, msg, mark_seen=False)
         if got is not None:
@@ -434,79 +175,6 @@ class PlantNode(PaduavNode):
                 self.last_valid[i] is not None:
             return self.last_valid[i]
         return SubplaneCommand(subplane=i)
-
-    def _check_timeout(self):
-        if not self.waiting or self._finishing or self.wall_start is None:
-            return
-        now = time.monotonic()
-        waited = now - self._published_wall
-        timeout = self.p('nodes.plant.command_timeout')
-        resend = self.p('nodes.plant.resend_after')
-        if self.k > 0 and not self._resent and 0.0 < resend <= waited < timeout:
-            # A lost message (e.g. a subscription queue overflowed while its node was
-            # starved of CPU) would otherwise cost a timeout and a held command: publish the
-            # same step again; the nodes that answered repeat their answer, the others
-            # compute it now, so the run stays the deterministic one.
-            self._resent = True
-            missing = [i for i in (1, 2) if self.fresh[i] is None]
-            self.count('step_resends')
-            self.get_logger().warn(f't = {self.world.t:.3f} s: no command from subplane '
-                                   f'{" and ".join(str(i) for i in missing)} after '
-                                   f'{waited:.2f} s (wall): sending the step again')
-            for publisher, msg in self._step_msgs:
-                publisher.publish(msg)
-            return
-        if waited < timeout:
-            return
-        missing = [i for i in (1, 2) if self.fresh[i] is None]
-        if self.k == 0 and now - self.wall_start < self.p('nodes.plant.startup_timeout'):
-            # First step: DDS endpoints may still be matching although the graph is complete.
-            # Send the same messages again (the nodes that already answered re-send their
-            # cached outputs), so the run stays deterministic instead of losing step 0.
-            self.count('startup_retries')
-            self.get_logger().warn(f'no command for the first step yet (subplane '
-                                   f'{" and ".join(str(i) for i in missing)}): sending it '
-                                   'again')
-            for publisher, msg in self._prime_msgs + self._step_msgs:  # prime, t_0, prime
-                publisher.publish(msg)
-            self._published_wall = now
-            return
-        self.count('command_timeouts')
-        for i in missing:
-            self.count(f'command{i}.timeouts')
-        self.consecutive_timeouts += 1
-        text = (f't = {self.world.t:.3f} s: no command from subplane '
-                f'{" and ".join(str(i) for i in missing)} within {waited:.2f} s (wall); '
-                f'using {self.p("nodes.plant.timeout_action")}')
-        self.get_logger().error(text)
-        self.set_status(2, 'command timeout: ' + text)
-        self.publish_diagnostics()
-        limit = self.p('nodes.plant.max_consecutive_timeouts')
-        if limit and self.consecutive_timeouts >= limit:
-            self.abort(f'{self.consecutive_timeouts} consecutive command timeouts (subplane '
-                       f'{" and ".join(str(i) for i in missing)} silent)')
-            return
-        cmds = [self.fresh[i] if self.fresh[i] is not None else self._safe(i) for i in (1, 2)]
-        self._step(cmds[0], cmds[1], False)
-
-    def _realtime_tick(self):
-        if self._finishing:
-            return
-        now_ns = self.current_ns
-        cmds, fresh = [], True
-        for i in (1, 2):
-            item = self.latest[i]
-            age = (now_ns - item[0]) / 1e9 if item is not None else math.inf
-            if age > self.p('nodes.plant.max_command_age'):
-                fresh = False
-                self.count('stale_commands')
-                self.count(f'command{i}.stale')
-                self.get_logger().warn(f'command{i} stale (age {age:.3f} s sim)',
-                                       throttle_duration_sec=1.0)
-                cmds.append(self._safe(i))
-            else:
-                cmds.append(item[1])
-        self._step(cmds[0], cmds[1], fresh)
 
     def _step(self, cmd1, cmd2, fresh):
         """Apply the commands, log the row, check divergence, advance, publish the next state."""
@@ -592,85 +260,6 @@ class PlantNode(PaduavNode):
             self.abort_reason = self.abort_reason or 'interrupted'
             self.write_outputs()
 
-    # ---------------------------------------------------------------- outputs
-    def table(self):
-        """The trajectory table (columns of :data:`paduav_sim.scenario.COLUMNS`)."""
-        return build_table(self.records, self.refs, self.setpoints, self.forces, self.wrenches,
-                           self.scn)
-
-    def summary(self, table):
-        """``summary.json`` content: the headless runner's metrics plus the stack's counters."""
-        wall = (self.wall_end or time.monotonic()) - (self.wall_start or time.monotonic())
-        out = headless.summarize(table, self.scn, self.p('nodes.controller'), self.seed,
-                                 self.ideal, self.duration, wall, self.world)
-        out.update(diverged=self.diverged, diverged_at=self.diverged_at,
-                   divergence_reason=self.reason,
-                   controller_invalid_steps=int(sum(1 for r in self.records if not r[-1])),
-                   controller_errors=0, runner='node_stack', mode=self.mode,
-                   aborted=self.aborted, abort_reason=self.abort_reason,
-                   steps_per_s=(len(self.records) / wall if wall > 0 else None),
-                   stack_counters=dict(self.counters))
-        return out
-
-    def write_outputs(self):
-        """Write trajectory.csv, summary.json and plots (once) when ``out_dir`` is set."""
-        out_dir = self.p('nodes.plant.out_dir')
-        if not out_dir or self.outputs_written:
-            return
-        self.outputs_written = True
-        table = self.table()
-        summary = self.summary(table)
-        headless.write_outputs(out_dir, table, summary, plots=self.p('nodes.plant.plots'))
-        self.get_logger().info(f'wrote {out_dir}/trajectory.csv, summary.json'
-                               + (' and plots' if self.p('nodes.plant.plots') else ''))
-
-
-def outputs_from_bag(bag, out_dir, config=None, scenario=None, controller='singularity_free',
-                     plots=True, seed=0):
-    """Write ``trajectory.csv``, ``summary.json`` and plots from a bag of the stack.
-
-    The bag is one written by :class:`paduav_control.nodes.recording.RecorderNode`. Rows are
-    the stamps that have the true state and both commands (the commands stamped t_k are the ones
-    the lockstep plant applied at t_k). Returns the summary dict.
-    """
-    from paduav_control.core.params import load_params
-    from paduav_control.nodes.recording import read_bag
-    data = read_bag(bag)
-    c1, c2 = data['commands'][1], data['commands'][2]
-    records = []
-    for ns in sorted(data['truth']):
-        if ns < 0 or ns not in c1 or ns not in c2:
-            continue
-        held = (c1[ns].thrust, c2[ns].thrust, c1[ns].torque, c2[ns].torque)
-        records.append((ns / 1e9, ns, data['truth'][ns], (c1[ns], c2[ns]), held, True))
-    scn = headless.load_scenario(scenario or 'case1')
-    table = build_table(records, data['refs'], data['setpoints'], data['forces'],
-                        data['wrenches'], scn)
-    world = SimWorld(load_params(config), seed=seed)
-    duration = len(records) * world.control_period
-    summary = headless.summarize(table, scn, controller, seed, False, duration, 0.0, world)
-    summary.update(runner='rosbag', bag=os.path.abspath(str(bag)),
-                   messages_rejected=data['rejected'])
-    headless.write_outputs(out_dir, table, summary, plots)
-    return summary
-
-
-def _from_bag_main(argv):
-    import argparse
-    ap = argparse.ArgumentParser(prog='plant_simulator --from-bag',
-                                 description='scenario outputs from a recorded bag')
-    ap.add_argument('--from-bag', required=True, metavar='BAG')
-    ap.add_argument('--out', required=True)
-    ap.add_argument('--scenario', default='case1')
-    ap.add_argument('--controller', default='singularity_free')
-    ap.add_argument('--config', default=None)
-    ap.add_argument('--no-plots', action='store_true')
-    opts = ap.parse_args(argv)
-    summary = outputs_from_bag(opts.from_bag, opts.out, opts.config, opts.scenario,
-                               opts.controller, not opts.no_plots)
-    print(f'wrote {opts.out} from {opts.from_bag}: {summary.get("control_steps")} steps')
-    return 0
-
 
 def main(args=None):
     """Run the plant node; exit code 1 when diverged, 3 when aborted.
@@ -682,7 +271,7 @@ def main(args=None):
     argv = list(sys.argv if args is None else args)
     head = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
     if '--from-bag' in head:
-        return _from_bag_main(head[1:])
+        return from_bag_main(head[1:])
     if '--composed' in head:
         from paduav_control.nodes import composed
         argv.remove('--composed')

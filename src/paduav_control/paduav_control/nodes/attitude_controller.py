@@ -22,26 +22,20 @@ from sensor_msgs.msg import JointState
 from paduav_control.core import so3
 from paduav_control.core.errors import InvalidInput
 from paduav_control.core.types import SubplaneCommand
-from paduav_control.nodes.common import (
+from paduav_control.nodes.base_node import PaduavNode
+from paduav_control.nodes.conversions import (
     BODY_FRAME,
-    clip_symmetric,
     command_to_msg,
-    data_qos,
-    delay_spec,
-    DelayedSignal,
-    gain_specs,
     joint_state_to_arrays,
     msg_to_setpoint,
-    ns_to_sec,
     odom_to_state,
-    PaduavNode,
-    ParamSpec,
-    run_single,
-    StampSynchronizer,
-    TOPICS,
-    vehicle_specs,
     wrench_to_msg,
 )
+from paduav_control.nodes.executors import run_single
+from paduav_control.nodes.parameters import delay_spec, gain_specs, ParamSpec, vehicle_specs
+from paduav_control.nodes.timing import DelayedSignal, ns_to_sec, StampSynchronizer
+from paduav_control.nodes.topics import data_qos, TOPICS
+from paduav_control.nodes.validation import clip_symmetric
 from paduav_msgs.msg import (
     AttitudeSetpoint as AttitudeSetpointMsg,
     SubplaneCommand as SubplaneCommandMsg,

@@ -22,7 +22,7 @@ import sys
 from rclpy.parameter import Parameter
 
 from paduav_control.nodes.attitude_controller import AttitudeControllerNode
-from paduav_control.nodes.common import spin_nodes
+from paduav_control.nodes.executors import spin_nodes
 from paduav_control.nodes.flatness_allocation import FlatnessAllocationNode
 from paduav_control.nodes.joint_tracker import JointTrackerNode
 from paduav_control.nodes.position_controller import PositionControllerNode

@@ -13,20 +13,12 @@ conventional ZYX allocation, singular at pitch pi/2).
 from geometry_msgs.msg import WrenchStamped
 
 from paduav_control.core.errors import InvalidInput
-from paduav_control.nodes.common import (
-    data_qos,
-    gain_specs,
-    msg_to_reference,
-    msg_to_wrench,
-    ns_to_sec,
-    PaduavNode,
-    ParamSpec,
-    run_single,
-    setpoint_to_msg,
-    StampSynchronizer,
-    TOPICS,
-    vehicle_specs,
-)
+from paduav_control.nodes.base_node import PaduavNode
+from paduav_control.nodes.conversions import msg_to_reference, msg_to_wrench, setpoint_to_msg
+from paduav_control.nodes.executors import run_single
+from paduav_control.nodes.parameters import gain_specs, ParamSpec, vehicle_specs
+from paduav_control.nodes.timing import ns_to_sec, StampSynchronizer
+from paduav_control.nodes.topics import data_qos, TOPICS
 from paduav_msgs.msg import (
     AttitudeSetpoint as AttitudeSetpointMsg,
     FlatReference as FlatReferenceMsg,

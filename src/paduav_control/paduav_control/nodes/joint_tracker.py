@@ -11,22 +11,13 @@ controller) and ``/paduav/subplane<i>/command`` (output). Joint input ``/paduav/
 from sensor_msgs.msg import JointState
 
 from paduav_control.core.errors import InvalidInput
-from paduav_control.nodes.common import (
-    clip_symmetric,
-    command_to_msg,
-    data_qos,
-    delay_spec,
-    DelayedSignal,
-    gain_specs,
-    joint_state_to_arrays,
-    msg_to_command,
-    PaduavNode,
-    ParamSpec,
-    run_single,
-    StampSynchronizer,
-    TOPICS,
-    vehicle_specs,
-)
+from paduav_control.nodes.base_node import PaduavNode
+from paduav_control.nodes.conversions import command_to_msg, joint_state_to_arrays, msg_to_command
+from paduav_control.nodes.executors import run_single
+from paduav_control.nodes.parameters import delay_spec, gain_specs, ParamSpec, vehicle_specs
+from paduav_control.nodes.timing import DelayedSignal, StampSynchronizer
+from paduav_control.nodes.topics import data_qos, TOPICS
+from paduav_control.nodes.validation import clip_symmetric
 from paduav_msgs.msg import SubplaneCommand as SubplaneCommandMsg
 
 SPECS = vehicle_specs() + gain_specs() + [

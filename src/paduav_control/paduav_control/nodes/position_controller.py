@@ -11,21 +11,17 @@ from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 
 from paduav_control.core.errors import InvalidInput
-from paduav_control.nodes.common import (
-    data_qos,
-    delay_spec,
-    DelayedSignal,
-    gain_specs,
+from paduav_control.nodes.base_node import PaduavNode
+from paduav_control.nodes.conversions import (
     msg_to_reference,
     odom_to_state,
-    PaduavNode,
-    run_single,
-    StampSynchronizer,
-    TOPICS,
-    vehicle_specs,
     WORLD_FRAME,
     wrench_to_msg,
 )
+from paduav_control.nodes.executors import run_single
+from paduav_control.nodes.parameters import delay_spec, gain_specs, vehicle_specs
+from paduav_control.nodes.timing import DelayedSignal, StampSynchronizer
+from paduav_control.nodes.topics import data_qos, TOPICS
 from paduav_msgs.msg import FlatReference as FlatReferenceMsg
 
 SPECS = vehicle_specs() + gain_specs() + [

@@ -24,16 +24,16 @@ import os
 import sys
 import time
 
-from paduav_control.nodes.common import (
+from paduav_control.nodes.conversions import (
     joint_state_to_arrays,
     msg_to_command,
     msg_to_reference,
     msg_to_setpoint,
     msg_to_wrench,
     odom_to_state,
-    Rejected,
-    TOPICS,
 )
+from paduav_control.nodes.topics import TOPICS
+from paduav_control.nodes.validation import Rejected
 
 PADUAV_MSGS = ('FlatReference', 'AttitudeSetpoint', 'SubplaneCommand', 'BridgeStatus')
 
@@ -103,13 +103,10 @@ DRAIN_MAX = 10.0       # s (wall): and at the latest this long after the run's e
 
 
 try:
-    from paduav_control.nodes.common import (
-        data_qos,
-        PaduavNode,
-        spin_nodes,
-        split_executor_arg,
-        steady_clock,
-    )
+    from paduav_control.nodes.base_node import PaduavNode
+    from paduav_control.nodes.executors import spin_nodes, split_executor_arg
+    from paduav_control.nodes.timing import steady_clock
+    from paduav_control.nodes.topics import data_qos
 
     class RecorderNode(PaduavNode):
         """Write every message of :data:`RECORD_TOPICS` to a rosbag2 bag (receive time, sim).

@@ -20,16 +20,12 @@ import yaml
 
 from paduav_control.core import reference as core_reference
 from paduav_control.core.params import convert_degrees, default_config_path, ParamsError
-from paduav_control.nodes.common import (
-    data_qos,
-    msg_to_reference,
-    PaduavNode,
-    ParamSpec,
-    reference_to_msg,
-    run_single,
-    stamp_to_ns,
-    TOPICS,
-)
+from paduav_control.nodes.base_node import PaduavNode
+from paduav_control.nodes.conversions import msg_to_reference, reference_to_msg
+from paduav_control.nodes.executors import run_single
+from paduav_control.nodes.parameters import ParamSpec
+from paduav_control.nodes.timing import stamp_to_ns
+from paduav_control.nodes.topics import data_qos, TOPICS
 from paduav_msgs.msg import FlatReference as FlatReferenceMsg
 
 
