@@ -17,6 +17,19 @@
     mode_confirm_timeout_s: 2.0   # s, wait for HEARTBEAT to show armed / the new mode
     max_off_axis_deg: 15.0        # deg, joint estimate: warn when R_b^T R_s is this far off Ry
     status_rate_hz: 10.0          # Hz, bridge_status, battery and joint_states publishing
+    # Supervision (docs/mavlink_bridge.md, "Supervision"): faults reported within 0.5 s.
+    silence_timeout_s: 0.3        # s, no frame from an engaged autopilot for this long: ERROR
+    attitude_rate_hz: 50.0        # Hz, ATTITUDE_QUATERNION requested (SET_MESSAGE_INTERVAL)
+    sys_status_rate_hz: 5.0       # Hz, SYS_STATUS requested
+    failsafe_policy: failsafe_mode  # failsafe_mode: a lost subplane sends the other (and both
+                                  # on stale commands) to its failsafe_mode | stop_streaming
+    offboard_loss_timeout_s: 1.0  # s, COM_OF_LOSS_T / GUID_TIMEOUT every autopilot must have
+                                  # (read with PARAM_REQUEST_READ; set_offboard refused if not)
+    heading_alignment: rotate     # rotate (q_d into each autopilot's heading) |
+                                  # external_heading (body yaw sent as ODOMETRY) | off
+    max_heading_offset_deg: 10.0  # deg, set_offboard refused beyond (or while unknown)
+    vehicle_file: ''              # paduav.yaml for hover_thrust_n (default: next to this file,
+                                  # else the installed config/paduav.yaml)
     subplane1:
       url: udpin:0.0.0.0:14540    # udpin:HOST:PORT | udpout:HOST:PORT | tcp:HOST:PORT |
                                   # serial:/dev/ttyX[:BAUD]
@@ -29,9 +42,11 @@
       profile: attitude_thrust    # actuator_controls | attitude_thrust | rates_thrust
       offboard_mode: OFFBOARD     # mode of ~/set_offboard (px4 OFFBOARD, ardupilot GUIDED_NOGPS)
       fallback_mode: previous     # mode to go back to when the other subplane refuses offboard
+      failsafe_mode: AUTO.LAND    # pair policy target (default AUTO.LAND; ardupilot LAND)
+      rate_feedforward: false     # attitude_thrust: type_mask 7 (rates ignored); true: 0
       safe_action: stop_streaming  # stop_streaming (autopilot failsafe after COM_OF_LOSS_T) |
                                    # level_hover (level attitude, hover_thrust_n)
-      hover_thrust_n: 12.27       # N, level_hover thrust (one subplane's share of m_L g / 2)
+      # hover_thrust_n: N, level_hover thrust; default m_L g / 2 from vehicle_file (18.41 N)
       torque_max_nm: [2.0, 2.0, 0.5]   # N m, actuator_controls normalisation per FLU axis
       thrust_calibration:         # N <-> normalised thrust; from a thrust-stand test
         type: table               # table | quadratic (coefficients: [c0, c1, c2]) |
@@ -55,7 +70,6 @@
       autopilot: px4
       profile: attitude_thrust
       safe_action: stop_streaming
-      hover_thrust_n: 12.27
       thrust_calibration:
         type: table
         u: [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]

@@ -7,6 +7,8 @@
     stream_rate_hz: 50.0
     command_timeout_s: 0.2
     heartbeat_timeout_s: 3.0
+    failsafe_policy: failsafe_mode   # a lost subplane sends the other to its failsafe_mode
+    offboard_loss_timeout_s: 1.0  # s, set COM_OF_LOSS_T (fc1) and GUID_TIMEOUT (fc2) to this
     subplane1:                    # PX4 (<= 1.13 or custom) with the torque/thrust interface
       url: serial:/dev/paduav_fc1:921600   # PX4: MAV_1_CONFIG = TELEM2, SER_TEL2_BAUD = 921600
       target_system: 1
@@ -24,8 +26,8 @@
       profile: attitude_thrust
       offboard_mode: GUIDED_NOGPS
       fallback_mode: ALT_HOLD
-      safe_action: level_hover
-      hover_thrust_n: 12.27
+      safe_action: stop_streaming  # the same on both subplanes (one policy for the pair)
+      failsafe_mode: LAND         # where the pair policy sends it (subplane 1: AUTO.LAND)
       thrust_calibration:
         type: quadratic
         coefficients: [0.0, 8.0, 32.0]

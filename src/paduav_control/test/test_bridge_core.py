@@ -144,9 +144,12 @@ def test_validate_rejects_and_encode_profiles():
         bad = SubplaneCommand(**{**good.__dict__, field: value})
         assert sp.validate(bad, cfg) is not None, field
     s = sp.encode(good, cfg)
-    assert s.type_mask == 0 and math.isclose(s.thrust, 0.5)
-    np.testing.assert_allclose(s.rates, [0.1, -0.2, -0.3])
+    assert s.type_mask == 7 and math.isclose(s.thrust, 0.5)   # rates ignored by default
+    np.testing.assert_allclose(s.rates, [0.0, 0.0, 0.0])
     np.testing.assert_allclose(s.q, frames.mavlink_q_from_ros(good.q_d))
+    s = sp.encode(good, _cfg(rate_feedforward=True))
+    assert s.type_mask == 0
+    np.testing.assert_allclose(s.rates, [0.1, -0.2, -0.3])
     s = sp.encode(good, _cfg(profile='rates_thrust'))
     assert s.type_mask == sp.TM_ATTITUDE_IGNORE
     s = sp.encode(good, _cfg(profile='actuator_controls', torque_max_nm=[2.0, 2.0, 0.2]))

@@ -83,12 +83,12 @@ def test_attitude_thrust_frames_in_ned_frd(loop):
         for m in sim.messages('SET_ATTITUDE_TARGET', t0):
             assert m.target_system == i and m.target_component == 1
             assert m.get_srcSystem() == i and m.get_srcComponent() == 191
-            assert m.type_mask == 0
+            assert m.type_mask == 7          # attitude + thrust, rates ignored (no feed-forward)
             w, x, y, z = m.q
             np.testing.assert_allclose(Rotation.from_quat([x, y, z, w]).as_matrix(), r_expected,
                                        atol=1e-6)
             np.testing.assert_allclose([m.body_roll_rate, m.body_pitch_rate, m.body_yaw_rate],
-                                       [0.1, -0.2, -0.3], atol=1e-6)
+                                       [0.0, 0.0, 0.0], atol=1e-6)
             assert math.isclose(m.thrust, 10.0 * i / 40.0, abs_tol=1e-6)
             n += 1
     assert n >= 40
@@ -157,7 +157,8 @@ def test_stale_and_nan_commands_never_reach_the_wire(loop):
 
 
 @pytest.mark.parametrize('loop', [{'tree': {
-    'subplane1': {'safe_action': 'level_hover', 'hover_thrust_n': 12.0}}}], indirect=True)
+    'subplane1': {'safe_action': 'level_hover', 'hover_thrust_n': 12.0},
+    'subplane2': {'safe_action': 'level_hover', 'hover_thrust_n': 12.0}}}], indirect=True)
 def test_level_hover_safe_action(loop):
     br, sims = loop.bridge, loop.sims
     sims[0].q = list(Rotation.from_euler('z', 40, degrees=True).as_quat()[[3, 0, 1, 2]])
@@ -172,7 +173,7 @@ def test_level_hover_safe_action(loop):
         assert math.isclose(r.as_matrix()[2, 2], 1.0, abs_tol=1e-6)     # level
         assert math.isclose(r.as_euler('ZYX', degrees=True)[0], 40.0, abs_tol=1e-3)
         assert math.isclose(m.thrust, 0.3, abs_tol=1e-6)
-    assert not sims[1].messages('SET_ATTITUDE_TARGET', t0)               # stop_streaming
+    assert len(sims[1].messages('SET_ATTITUDE_TARGET', t0)) >= 10       # one policy: both
     # Without a fresh attitude the heading is unknown: level hover is not sent then.
     sims[0].attitude_enabled = False
     assert wait_for(lambda: 'no fresh ATTITUDE' in br.status(1).safe_reason, 5.0)
@@ -209,13 +210,16 @@ def test_arming_is_both_or_neither(loop):
     assert ok and not sims[0].armed and not sims[1].armed
 
 
-@pytest.mark.parametrize('loop', [{'sims': [{'com_of_loss_t': 0.5}, {'com_of_loss_t': 0.5}]}],
+@pytest.mark.parametrize('loop', [{'tree': {'offboard_loss_timeout_s': 0.5,
+                                            'failsafe_policy': 'stop_streaming'}}],
                          indirect=True)
 def test_offboard_both_or_neither_and_failover(loop):
+    """failsafe_policy stop_streaming: the firmware's own offboard-loss failsafe acts."""
     br, sims = loop.bridge, loop.sims
+    assert wait_for(lambda: not br.offboard_blockers(), 10.0), br.offboard_blockers()
     ok, msg = br.set_offboard()
     assert not ok and 'no fresh setpoint stream' in msg
-    assert not any(s.commands for s in sims)                  # refused before sending anything
+    assert not [c for s in sims for c in s.commands if c[1] == 176]   # no mode command sent
     feeder = Feeder(br, _cmd)
     try:
         assert wait_for(lambda: br.status(1).streaming and br.status(2).streaming)
@@ -377,7 +381,7 @@ def test_signing(tmp_path):
 
 
 @pytest.mark.parametrize('loop', [{'tree': {'subplane2': {'autopilot': 'ardupilot'}},
-                                   'sims': [{}, {'com_of_loss_t': 3.0}]}], indirect=True)
+                                   'sims': [{}, {}]}], indirect=True)
 def test_mixed_px4_and_ardupilot_modes(loop):
     """Mode numbers follow each subplane's autopilot type: PX4 main mode 6, ArduCopter 20."""
     br, sims = loop.bridge, loop.sims

@@ -17,20 +17,17 @@ import time
 
 import numpy as np
 
-from paduav_control.bridge import frames
-from paduav_control.bridge.link import (
-    MAV_CMD_COMPONENT_ARM_DISARM,
-    MAV_CMD_DO_SET_MODE,
-    RESULT_NAMES,
-    SubplaneLink,
-)
-from paduav_control.bridge.modes import (
-    custom_mode_matches,
-    mode_name,
-    set_mode_params,
-    set_mode_params_raw,
-)
+from paduav_control.bridge import frames, heading
+from paduav_control.bridge.commands import MAV_CMD_DO_SET_MODE
+from paduav_control.bridge.link import SubplaneLink
+from paduav_control.bridge.modes import set_mode_params
+from paduav_control.bridge.services import BridgeServices
 from paduav_control.bridge.transport import open_transport
+
+# Faults that are the autopilot's own doing (or the pilot's): the bridge leaves that subplane's
+# mode alone. After the others (the controller stopped, the partner lost) the failsafe_mode
+# policy commands the subplane's failsafe_mode.
+OWN_FAULTS = ('disarmed', 'mode_left', 'reboot', 'silent', 'emergency')
 
 
 @dataclass
@@ -68,35 +65,60 @@ class LinkStatus:
     rx_bad: int = 0
     rx_errors: int = 0
     drops: int = 0
+    duplicates: int = 0
+    reordered: int = 0
     link_down_events: int = 0
+    fault: str = ''               # 'ERROR <kind>: <text>' while a supervision fault is latched
+    fault_t: float = math.nan     # s, link clock, when it was detected
+    heading_offset: float = math.nan   # rad, autopilot heading minus body heading (about z)
+    heading_known: bool = False
+    autopilot_ok: bool = None     # HEARTBEAT.autopilot is the configured firmware (None: unseen)
+    params: dict = field(default_factory=dict)
+    clock_problem: str = ''
+    rx_bad_signature: int = 0
 
 
-class Bridge:
-    """Both subplane links, driven by one I/O thread.
+class Bridge(BridgeServices):
+    """Both subplane links, driven by one I/O thread (or by :meth:`poll`).
 
     Parameters
     ----------
     cfg : paduav_control.bridge.config.BridgeConfig
     clock : callable
-        Monotonic seconds.
+        Monotonic seconds (a simulated clock in deterministic tests).
     transports : list, optional
         Pre-opened transports (tests); default opens each subplane's URL.
+    wall : callable
+        Unix seconds, for the signing timestamps.
+    sleep : callable
+        Sleeps while a service waits (``time.sleep``).
+
+    Attributes
+    ----------
+    fault_listeners : list of callables ``f(subplane, fault)``
+        Called from the I/O thread at once when a link latches a supervision fault (the node
+        publishes ``/diagnostics`` and logs from it).
     """
 
-    def __init__(self, cfg, clock=time.monotonic, transports=None):
+    def __init__(self, cfg, clock=time.monotonic, transports=None, wall=time.time,
+                 sleep=time.sleep):
         self.cfg = cfg
         self.clock = clock
+        self.sleep = sleep
         if transports is None:
             transports = [open_transport(s.url, s.baud) for s in cfg.subplanes]
-        self.links = [SubplaneLink(s, cfg, t, clock) for s, t in zip(cfg.subplanes, transports)]
         self.body_q = None
         self.body_t = None
         self._body_lock = threading.Lock()
+        self.links = [SubplaneLink(s, cfg, t, clock, wall, self._body)
+                      for s, t in zip(cfg.subplanes, transports)]
         self._service_lock = threading.Lock()
         self._stop = threading.Event()
         self._thread = None
         self.loop_errors = 0
         self.last_loop_error = ''
+        self.fault_listeners = []
+        self.policy_actions = []   # (t, subplane, text) of the pair policy
 
     # ----------------------------------------------------------------- I/O thread
     def start(self):
@@ -118,10 +140,58 @@ class Bridge:
         """True while the I/O thread is alive."""
         return self._thread is not None and self._thread.is_alive()
 
+    def poll(self, now=None):
+        """Read what every transport has, ingest it, run the timers and the pair policy.
+
+        Non-blocking: the deterministic tests call it in a loop with a simulated clock.
+        Returns the time [s] at which the links next need a tick.
+        """
+        for link in self.links:
+            for data, addr in link.transport.read():
+                link.ingest(data, addr, now)
+        due = min(link.tick(now) for link in self.links)
+        self._act_on_faults()
+        return due
+
+    def _act_on_faults(self):
+        for link in self.links:
+            while link.new_faults:
+                self._pair_policy(link, link.new_faults.popleft())
+
+    def _pair_policy(self, link, fault):
+        """One subplane lost the armed-offboard state: both-or-neither for the other.
+
+        Every other subplane latches a 'partner' fault (stops streaming; re-engaging needs the
+        services). With ``failsafe_policy: failsafe_mode`` the bridge then commands its
+        ``failsafe_mode`` to each subplane whose fault is not the autopilot's own doing (the
+        partner, and this one when its fault is a stale command), so both end in the same
+        configured failsafe whatever their firmware's own offboard-loss reaction would be.
+        """
+        for other in self.links:
+            if other is not link:
+                other.raise_fault('partner', f'subplane {link.cfg.index} lost: {fault.kind}',
+                                  fault.t)
+        for cb in self.fault_listeners:
+            cb(link.cfg.index, fault)
+        if self.cfg.failsafe_policy != 'failsafe_mode':
+            return
+        for lk in self.links:
+            if lk.fault is None or lk.fault.kind in OWN_FAULTS or not lk.link_up:
+                continue
+            if lk.sup.autopilot_matches is not True:
+                self.policy_actions.append((fault.t, lk.cfg.index, 'autopilot type unverified: '
+                                            'no failsafe mode command'))
+                continue
+            params, _ = set_mode_params(lk.cfg.autopilot, lk.cfg.failsafe_mode)
+            lk.send_command(MAV_CMD_DO_SET_MODE, params)
+            self.policy_actions.append((fault.t, lk.cfg.index, f'to {lk.cfg.failsafe_mode}'))
+            lk.events.append((fault.t, f'pair policy: commanded {lk.cfg.failsafe_mode}'))
+
     def spin_once(self, max_wait=0.02):
         """Wait for input (at most until the next timer), ingest it, run the timers."""
         now = self.clock()
         due = min(link.tick(now) for link in self.links)
+        self._act_on_faults()
         wait = min(max(due - self.clock(), 0.0), max_wait)
         fds = {}
         for link in self.links:
@@ -141,6 +211,7 @@ class Bridge:
         for link in polled:
             for data, addr in link.transport.read():
                 link.ingest(data, addr)
+        self._act_on_faults()
 
     def _run(self):
         while not self._stop.is_set():
@@ -172,12 +243,18 @@ class Bridge:
             self.body_t = self.clock() if now is None else now
         return True
 
+    def _body(self):
+        with self._body_lock:
+            return self.body_q, self.body_t
+
     def joint_estimate(self, subplane, now=None):
         """(beta [rad], off-axis angle [rad]) of subplane i, or (nan, nan) without fresh data.
 
-        Both attitudes must be younger than ``body_attitude_timeout_s``. The off-axis angle is the
-        part of the relative rotation not about the hinge (see ``frames.joint_angle_estimate``);
-        beyond ``max_off_axis`` the estimate is still returned but diagnostics warn.
+        Both attitudes must be younger than ``body_attitude_timeout_s``. The autopilot's
+        attitude is first rotated by its estimated heading offset (``bridge.heading``), so the
+        offset is not read as hinge misalignment. The off-axis angle is the part of the
+        relative rotation not about the hinge (see ``frames.joint_angle_estimate``); beyond
+        ``max_off_axis`` the estimate is still returned but diagnostics warn.
         """
         now = self.clock() if now is None else now
         timeout = self.cfg.body_attitude_timeout_s
@@ -186,9 +263,10 @@ class Bridge:
         link = self.link(subplane)
         with link.lock:
             qs, ts = link.attitude_q, link.attitude_t
+            delta = link.heading.offset if link.heading.samples else 0.0
         if qb is None or qs is None or now - tb > timeout or now - ts > timeout:
             return math.nan, math.nan
-        return frames.joint_angle_estimate(qb, qs)
+        return frames.joint_angle_estimate(qb, heading.to_autopilot_frame(qs, -delta))
 
     def status(self, subplane, now=None):
         """:class:`LinkStatus` snapshot of subplane 1 or 2."""
@@ -210,166 +288,17 @@ class Bridge:
                 voltage=link.voltage, current=link.current, remaining=link.remaining,
                 rx_counts=dict(link.rx_counts), tx_counts=dict(link.tx_counts),
                 rx_foreign=link.rx_foreign, rx_bad=link.rx_bad, rx_errors=link.rx_errors,
-                drops=link.drops, link_down_events=link.link_down_events)
+                drops=link.drops, duplicates=link.seq.duplicates,
+                reordered=link.seq.reordered, link_down_events=link.link_down_events,
+                heading_offset=link.heading.offset, heading_known=link.heading.known(now),
+                autopilot_ok=link.sup.autopilot_matches, params=dict(link.params),
+                clock_problem=link.signing_clock.problem() if link.cfg.signing_key else '',
+                rx_bad_signature=link.rx_bad_signature)
+            if link.fault is not None:
+                st.fault = f'ERROR {link.fault.kind}: {link.fault.text}'
+                st.fault_t = link.fault.t
             if link.attitude_q is not None:
                 st.orientation = link.attitude_q.copy()
                 st.angular_velocity = link.attitude_rates.copy()
         return st
 
-    # ----------------------------------------------------------------- services
-    def _ack_wait(self):
-        return (self.cfg.command_retries + 1) * self.cfg.ack_timeout_s + 0.5
-
-    def _wait_state(self, predicate, timeout):
-        end = self.clock() + timeout
-        while self.clock() < end:
-            if predicate():
-                return True
-            time.sleep(0.02)
-        return predicate()
-
-    def _describe(self, link, pend, t_start):
-        texts = link.statustexts_since(t_start)
-        why = pend.reason or RESULT_NAMES.get(pend.result, 'no answer')
-        if texts:
-            why += ' (STATUSTEXT: ' + ' | '.join(repr(t) for t in texts[-3:]) + ')'
-        return why
-
-    def _both_up(self):
-        down = [lk.cfg.index for lk in self.links if not lk.link_up]
-        if down:
-            return 'link down on subplane ' + ', '.join(map(str, down)) + '; nothing sent'
-        return None
-
-    def _arm_command(self, links, arm):
-        pends = [lk.send_command(MAV_CMD_COMPONENT_ARM_DISARM, [1.0 if arm else 0.0])
-                 for lk in links]
-        for pend in pends:
-            pend.wait(self._ack_wait())
-        return pends
-
-    def arm(self):
-        """Arm both subplanes, or neither.
-
-        Returns
-        -------
-        (bool, str)
-            Success, and what happened on each subplane. When one refuses (or does not answer,
-            or does not report armed), the other is disarmed again and the message says why.
-        """
-        with self._service_lock:
-            down = self._both_up()
-            if down:
-                return False, 'arm refused: ' + down
-            t0 = self.clock()
-            pends = self._arm_command(self.links, True)
-            ok = [p.accepted for p in pends]
-            if all(ok):
-                ok = [self._wait_state(lambda lk=lk: lk.armed, self.cfg.mode_confirm_timeout_s)
-                      for lk in self.links]
-                if all(ok):
-                    return True, 'both subplanes armed'
-                for lk, good in zip(self.links, ok):
-                    if not good:
-                        pends[lk.cfg.index - 1].reason = 'ACCEPTED but HEARTBEAT not armed'
-                        pends[lk.cfg.index - 1].result = None
-            parts = []
-            for lk, pend, good in zip(self.links, pends, ok):
-                if not good:
-                    parts.append(f'subplane {lk.cfg.index} did not arm: '
-                                 f'{self._describe(lk, pend, t0)}')
-            # Every subplane that may be armed now (accepted, or no answer) is disarmed again.
-            back = [lk for lk, pend in zip(self.links, pends)
-                    if pend.result in (None, 0) or lk.armed]
-            parts.append(self._safe_disarm(back))
-            return False, 'arm failed, neither armed: ' + '; '.join(parts)
-
-    def _safe_disarm(self, links, again=True):
-        if not links:
-            return 'nothing to undo'
-        pends = self._arm_command(links, False)
-        out = []
-        for lk, pend in zip(links, pends):
-            disarmed = pend.accepted and self._wait_state(
-                lambda lk=lk: not lk.armed, self.cfg.mode_confirm_timeout_s)
-            if disarmed:
-                out.append(f'subplane {lk.cfg.index} disarmed' + (' again' if again else ''))
-            else:
-                out.append(f'WARNING subplane {lk.cfg.index} could NOT be disarmed '
-                           f'({pend.reason or "not confirmed"}): check it')
-        return ', '.join(out)
-
-    def disarm(self):
-        """Disarm both subplanes (both are always tried). Returns (both disarmed, message)."""
-        with self._service_lock:
-            links = [lk for lk in self.links if lk.link_up]
-            down = [lk.cfg.index for lk in self.links if not lk.link_up]
-            msg = self._safe_disarm(links, again=False) if links else ''
-            ok = not down and 'NOT' not in msg
-            if down:
-                msg += ('; ' if msg else '') + 'link down on subplane ' + ', '.join(
-                    map(str, down)) + ': not disarmed'
-            return ok, msg
-
-    def set_offboard(self):
-        """Switch both subplanes to their ``offboard_mode`` (PX4 OFFBOARD, ArduPilot GUIDED_NOGPS).
-
-        Both or neither: the setpoint stream must be running on both first (PX4 refuses offboard
-        without it); when one refuses, the other goes back to ``fallback_mode`` ('previous': the
-        mode it was in). Returns (bool, message).
-        """
-        with self._service_lock:
-            down = self._both_up()
-            if down:
-                return False, 'offboard refused: ' + down
-            quiet = [lk.cfg.index for lk in self.links
-                     if not lk.streaming or lk.safe_action_active]
-            if quiet:
-                return False, ('offboard refused: no fresh setpoint stream on subplane '
-                               + ', '.join(map(str, quiet)) + ' (send commands first); '
-                               'nothing sent')
-            t0 = self.clock()
-            previous = [lk.custom_mode for lk in self.links]
-            pends, expected = [], []
-            for lk in self.links:
-                params, cm = set_mode_params(lk.cfg.autopilot, lk.cfg.offboard_mode)
-                expected.append(cm)
-                pends.append(lk.send_command(MAV_CMD_DO_SET_MODE, params))
-            for pend in pends:
-                pend.wait(self._ack_wait())
-            ok = []
-            for lk, pend, cm in zip(self.links, pends, expected):
-                good = pend.accepted and self._wait_state(
-                    lambda lk=lk, cm=cm: custom_mode_matches(lk.cfg.autopilot, cm, lk.custom_mode),
-                    self.cfg.mode_confirm_timeout_s)
-                if pend.accepted and not good:
-                    pend.reason = 'ACCEPTED but HEARTBEAT mode did not change'
-                ok.append(good)
-            if all(ok):
-                return True, 'both subplanes in ' + '/'.join(
-                    lk.cfg.offboard_mode for lk in self.links)
-            parts = [f'subplane {lk.cfg.index} refused {lk.cfg.offboard_mode}: '
-                     f'{self._describe(lk, pend, t0)}'
-                     for lk, pend, good in zip(self.links, pends, ok) if not good]
-            for lk, pend, prev in zip(self.links, pends, previous):
-                if pend.result in (None, 0):
-                    parts.append(self._restore_mode(lk, prev))
-            return False, 'offboard failed, neither switched: ' + '; '.join(parts)
-
-    def _restore_mode(self, link, previous):
-        ap = link.cfg.autopilot
-        if link.cfg.fallback_mode == 'previous':
-            params, target, name = set_mode_params_raw(ap, previous), previous, \
-                mode_name(ap, previous)
-        else:
-            params, target = set_mode_params(ap, link.cfg.fallback_mode)
-            name = link.cfg.fallback_mode
-        pend = link.send_command(MAV_CMD_DO_SET_MODE, params)
-        pend.wait(self._ack_wait())
-        back = pend.accepted and self._wait_state(
-            lambda: custom_mode_matches(ap, target, link.custom_mode),
-            self.cfg.mode_confirm_timeout_s)
-        if back:
-            return f'subplane {link.cfg.index} back in {name}'
-        return (f'WARNING subplane {link.cfg.index} could NOT be put back in {name} '
-                f'({pend.reason or "not confirmed"}, now {link.mode()}): check it')

@@ -16,6 +16,9 @@ from paduav_control.bridge.modes import AUTOPILOTS, ModeError, set_mode_params
 
 PROFILES = ('actuator_controls', 'attitude_thrust', 'rates_thrust')
 SAFE_ACTIONS = ('stop_streaming', 'level_hover')
+FAILSAFE_POLICIES = ('failsafe_mode', 'stop_streaming')
+HEADING_ALIGNMENTS = ('rotate', 'external_heading', 'off')
+DEFAULT_FAILSAFE_MODES = {'px4': 'AUTO.LAND', 'ardupilot': 'LAND'}
 URL_PREFIXES = ('udpin:', 'udpout:', 'udp:', 'tcp:', 'tcpin:', 'serial:', '/dev/')
 MAV_COMP_ID_ONBOARD_COMPUTER = 191
 MIN_STREAM_RATE_HZ = 10.0
@@ -51,8 +54,10 @@ class SubplaneConfig:
     profile: str = 'attitude_thrust'
     offboard_mode: str = 'OFFBOARD'
     fallback_mode: str = 'previous'
+    failsafe_mode: str = 'AUTO.LAND'
     safe_action: str = 'stop_streaming'
-    hover_thrust_n: float = 12.27
+    hover_thrust_n: float = 18.41       # N, m_L g / 2 of config/paduav.yaml's vehicle
+    rate_feedforward: bool = False      # attitude_thrust: send omega_d too (type_mask 0, not 7)
     torque_max_nm: np.ndarray = field(default_factory=lambda: np.array([2.0, 2.0, 0.5]))
     thrust_curve: ThrustCurve = field(default_factory=lambda: ThrustCurve.linear(40.0))
     signing_key: bytes = b''
@@ -77,6 +82,13 @@ class BridgeConfig:
     mode_confirm_timeout_s: float = 2.0
     max_off_axis: float = math.radians(15.0)
     status_rate_hz: float = 10.0
+    silence_timeout_s: float = 0.3
+    attitude_rate_hz: float = 50.0
+    sys_status_rate_hz: float = 5.0
+    failsafe_policy: str = 'failsafe_mode'
+    offboard_loss_timeout_s: float = 1.0
+    heading_alignment: str = 'rotate'
+    max_heading_offset: float = math.radians(10.0)
     subplanes: list = field(default_factory=list)
 
 
@@ -150,13 +162,15 @@ KNOWN_SUBPLANE_KEYS = {
     'url', 'baud', 'target_system', 'target_component', 'source_system', 'source_component',
     'autopilot', 'profile', 'offboard_mode', 'fallback_mode', 'safe_action', 'hover_thrust_n',
     'torque_max_nm', 'thrust_calibration', 'signing_key_file', 'signing_link_id',
-    'allow_unsigned', 'limits',
+    'allow_unsigned', 'limits', 'failsafe_mode', 'rate_feedforward',
 }
 KNOWN_TOP_KEYS = {
     'stream_rate_hz', 'send_on_arrival', 'max_send_rate_hz', 'heartbeat_rate_hz',
     'command_timeout_s', 'heartbeat_timeout_s', 'body_attitude_timeout_s', 'ack_timeout_s',
     'command_retries', 'mode_confirm_timeout_s', 'max_off_axis', 'status_rate_hz', 'subplane1',
-    'subplane2', 'config_file', 'use_sim_time',
+    'subplane2', 'config_file', 'use_sim_time', 'silence_timeout_s', 'attitude_rate_hz',
+    'sys_status_rate_hz', 'failsafe_policy', 'offboard_loss_timeout_s', 'heading_alignment',
+    'max_heading_offset', 'vehicle_file',
 }
 
 
@@ -197,7 +211,45 @@ def _limits(tree, name):
     )
 
 
-def subplane_from_tree(index, tree, base_dir=None):
+def hover_thrust_from_vehicle(path):
+    """One subplane's share of the hover thrust, m_L g / 2 [N], from a ``paduav.yaml``."""
+    from paduav_control.core.params import load_params, ParamsError
+    try:
+        vehicle = load_params(path).vehicle
+    except ParamsError as exc:
+        raise ConfigError(f'vehicle_file: {exc}') from exc
+    return 0.5 * vehicle.mass_total * vehicle.gravity
+
+
+def _vehicle_path(tree, base_dir):
+    path = _str(tree, 'vehicle_file', '', 'bridge')
+    if path:
+        return path if os.path.isabs(path) or not base_dir else os.path.join(base_dir, path)
+    if base_dir and os.path.isfile(os.path.join(base_dir, 'paduav.yaml')):
+        return os.path.join(base_dir, 'paduav.yaml')
+    from paduav_control.core.params import default_config_path, ParamsError
+    try:
+        return default_config_path()
+    except ParamsError as exc:
+        raise ConfigError(f'vehicle_file: {exc}') from exc
+
+
+def endpoint(url):
+    """What two links must not share: ('udp', port) for udpin, the device, or the URL."""
+    scheme, _, rest = url.partition(':')
+    if url.startswith('/dev/'):
+        return ('serial', os.path.realpath(url.split(':')[0]))
+    if scheme == 'serial':
+        return ('serial', os.path.realpath(rest.rsplit(':', 1)[0] if rest.rsplit(':', 1)[-1]
+                                           .isdigit() else rest))
+    if scheme in ('udpin', 'udp', 'tcpin'):
+        port = rest.rpartition(':')[2]
+        kind = {'udpin': 'udp', 'udp': 'udp', 'tcpin': 'tcp'}[scheme]
+        return None if port == '0' else (kind + ' listen', port)
+    return (scheme, rest)
+
+
+def subplane_from_tree(index, tree, base_dir=None, hover_default=18.41):
     """Validate one ``subplane{index}`` mapping into :class:`SubplaneConfig`."""
     name = f'subplane{index}'
     if not isinstance(tree, dict):
@@ -213,8 +265,10 @@ def subplane_from_tree(index, tree, base_dir=None):
     default_mode = 'OFFBOARD' if autopilot == 'px4' else 'GUIDED_NOGPS'
     offboard_mode = _str(tree, 'offboard_mode', default_mode, name)
     fallback_mode = _str(tree, 'fallback_mode', 'previous', name)
+    failsafe_mode = _str(tree, 'failsafe_mode', DEFAULT_FAILSAFE_MODES[autopilot], name)
     try:
         set_mode_params(autopilot, offboard_mode)
+        set_mode_params(autopilot, failsafe_mode)
         if fallback_mode != 'previous':
             set_mode_params(autopilot, fallback_mode)
     except ModeError as exc:
@@ -245,8 +299,10 @@ def subplane_from_tree(index, tree, base_dir=None):
         profile=_str(tree, 'profile', 'attitude_thrust', name, PROFILES),
         offboard_mode=offboard_mode,
         fallback_mode=fallback_mode,
+        failsafe_mode=failsafe_mode,
         safe_action=_str(tree, 'safe_action', 'stop_streaming', name, SAFE_ACTIONS),
-        hover_thrust_n=_num(tree, 'hover_thrust_n', 12.27, name, lo=0.0),
+        hover_thrust_n=_num(tree, 'hover_thrust_n', hover_default, name, lo=0.0),
+        rate_feedforward=_bool(tree, 'rate_feedforward', False, name),
         torque_max_nm=torque_max,
         thrust_curve=_calibration(tree, name),
         signing_key=key,
@@ -254,6 +310,9 @@ def subplane_from_tree(index, tree, base_dir=None):
         allow_unsigned=_bool(tree, 'allow_unsigned', False, name),
         limits=_limits(tree, name),
     )
+    if cfg.profile == 'actuator_controls' and autopilot == 'ardupilot':
+        raise ConfigError(f'{name}.profile: ArduPilot has no SET_ACTUATOR_CONTROL_TARGET '
+                          'handler; use attitude_thrust or rates_thrust')
     if cfg.limits.thrust_n < cfg.thrust_curve.thrust_max:
         raise ConfigError(f'{name}.limits.thrust_n must be >= the calibration maximum '
                           f'{cfg.thrust_curve.thrust_max} N')
@@ -285,9 +344,31 @@ def config_from_tree(tree, base_dir=None):
         mode_confirm_timeout_s=_num(tree, 'mode_confirm_timeout_s', 2.0, name, 0.0, 30.0),
         max_off_axis=_num(tree, 'max_off_axis', math.radians(15.0), name, 0.0, math.pi),
         status_rate_hz=_num(tree, 'status_rate_hz', 10.0, name, 0.1, 100.0),
+        silence_timeout_s=_num(tree, 'silence_timeout_s', 0.3, name, 0.05, 5.0),
+        attitude_rate_hz=_num(tree, 'attitude_rate_hz', 50.0, name, 5.0, 500.0),
+        sys_status_rate_hz=_num(tree, 'sys_status_rate_hz', 5.0, name, 0.5, 50.0),
+        failsafe_policy=_str(tree, 'failsafe_policy', 'failsafe_mode', name, FAILSAFE_POLICIES),
+        offboard_loss_timeout_s=_num(tree, 'offboard_loss_timeout_s', 1.0, name, 0.1, 30.0),
+        heading_alignment=_str(tree, 'heading_alignment', 'rotate', name, HEADING_ALIGNMENTS),
+        max_heading_offset=_num(tree, 'max_heading_offset', math.radians(10.0), name, 0.0,
+                                math.pi),
     )
+    if cfg.silence_timeout_s < 3.0 / cfg.attitude_rate_hz:
+        raise ConfigError(f'{name}.silence_timeout_s: must cover three ATTITUDE_QUATERNION '
+                          f'periods (>= {3.0 / cfg.attitude_rate_hz:.3g} s)')
+    subs = [tree.get(f'subplane{i}', {}) for i in (1, 2)]
+    hover = None
+    if any(isinstance(t, dict) and 'hover_thrust_n' not in t for t in subs):
+        hover = hover_thrust_from_vehicle(_vehicle_path(tree, base_dir))
     for i in (1, 2):
-        cfg.subplanes.append(subplane_from_tree(i, tree.get(f'subplane{i}', {}), base_dir))
+        cfg.subplanes.append(subplane_from_tree(i, subs[i - 1], base_dir, hover))
+    a, b = cfg.subplanes
+    if endpoint(a.url) is not None and endpoint(a.url) == endpoint(b.url):
+        raise ConfigError(f'subplane2.url: {b.url!r} is the same endpoint as subplane1.url '
+                          f'{a.url!r}; each autopilot needs its own port or device')
+    if a.safe_action != b.safe_action:
+        raise ConfigError(f'subplane2.safe_action: {b.safe_action!r} differs from subplane1 '
+                          f'({a.safe_action!r}); one policy for both subplanes')
     return cfg
 
 

@@ -1,19 +1,25 @@
-"""One subplane's autopilot session: parse, filter, track state, stream setpoints, run commands.
+"""One subplane's autopilot session: parse, filter, track and supervise state, run commands.
 
 Thread model: the bridge's I/O thread calls :meth:`SubplaneLink.ingest` and
 :meth:`SubplaneLink.tick`; ROS callbacks call :meth:`SubplaneLink.submit_command` and
-:meth:`SubplaneLink.send_command`. All state is guarded by ``self.lock``.
+:meth:`SubplaneLink.send_command`. All state is guarded by ``self.lock``. The pieces live in
+their own modules: setpoint streaming (``stream``), supervision (``supervision``), heading
+offset (``heading``), sequence accounting (``seqtrack``), signing (``signing``) and command
+bookkeeping (``commands``).
 
 Rules enforced here:
 
 * only messages whose source system and component are the configured target's are used; others
   are counted (``rx_foreign``) and dropped; HEARTBEATs must also come from an autopilot
-  (``autopilot != MAV_AUTOPILOT_INVALID``);
+  (``autopilot != MAV_AUTOPILOT_INVALID``); duplicated and late (reordered) frames are counted
+  and not applied, so an old HEARTBEAT never overwrites a newer state;
 * targeted messages (setpoints, commands) are sent only while the link is up, i.e. a HEARTBEAT of
   the configured autopilot arrived within ``heartbeat_timeout_s``; on ``udpin`` links the bridge
   sends nothing at all until then, and only to the address that HEARTBEAT came from;
-* a setpoint is sent only from a validated command younger than ``command_timeout_s``; otherwise
-  the subplane is in its safe action (``stop_streaming`` or ``level_hover``) and says why.
+* when the autopilot appears (first HEARTBEAT, or after a silence) the bridge asks it for the
+  streams supervision needs (SET_MESSAGE_INTERVAL: ATTITUDE_QUATERNION at ``attitude_rate_hz``,
+  SYS_STATUS at ``sys_status_rate_hz``) and reads the firmware parameters the bridge depends on
+  (PARAM_REQUEST_READ: PX4 COM_OF_LOSS_T; ArduPilot GUID_OPTIONS, GUID_TIMEOUT).
 """
 
 from collections import deque
@@ -24,24 +30,25 @@ import time
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
-from paduav_control.bridge import frames, setpoint as sp
-from paduav_control.bridge.modes import mode_name
+from paduav_control.bridge import frames
+from paduav_control.bridge.commands import (
+    MAV_CMD_SET_MESSAGE_INTERVAL,
+    PendingCommand,
+    RESULT_NAMES,
+)
+from paduav_control.bridge.heading import HeadingOffset
+from paduav_control.bridge.modes import mode_name, set_mode_params
+from paduav_control.bridge.seqtrack import SeqTracker
+from paduav_control.bridge.signing import setup_signing, SigningClock
+from paduav_control.bridge.stream import SetpointStream
+from paduav_control.bridge.supervision import Supervisor
 
-MAV_CMD_COMPONENT_ARM_DISARM = 400
-MAV_CMD_DO_SET_MODE = 176
 MAX_PARSERS = 16
-ATTITUDE_FRESH_S = 1.0  # s, max ATTITUDE_QUATERNION age for the level-hover heading
-SIGNING_EPOCH = 1420070400  # 2015-01-01, MAVLink 2 signing timestamps count 10 us from it
-
-RESULT_NAMES = {
-    0: 'ACCEPTED', 1: 'TEMPORARILY_REJECTED', 2: 'DENIED', 3: 'UNSUPPORTED', 4: 'FAILED',
-    5: 'IN_PROGRESS', 6: 'CANCELLED', 7: 'COMMAND_LONG_ONLY', 8: 'COMMAND_INT_ONLY',
-}
-
-
-def signing_timestamp():
-    """Current MAVLink 2 signing timestamp (10 us units since 2015-01-01)."""
-    return int(max(time.time() - SIGNING_EPOCH, 0.0) * 100000)
+PARAMS = {'px4': ('COM_OF_LOSS_T',), 'ardupilot': ('GUID_OPTIONS', 'GUID_TIMEOUT')}
+PARAM_RETRY_S = 1.0         # s, PARAM_REQUEST_READ again while unanswered
+INTERVAL_RETRY_S = 2.0      # s, SET_MESSAGE_INTERVAL again while ATTITUDE_QUATERNION is missing
+EXTERNAL_HEADING_HZ = 30.0  # Hz, ODOMETRY rate with heading_alignment: external_heading
+MSG_SYS_STATUS, MSG_ATTITUDE_QUATERNION = 1, 31
 
 
 class _Writer:
@@ -54,45 +61,7 @@ class _Writer:
         self.link.transport.write(buf)
 
 
-class PendingCommand:
-    """A COMMAND_LONG waiting for its COMMAND_ACK, with retries.
-
-    Attributes
-    ----------
-    command : MAV_CMD id.
-    params : 7 floats.
-    attempts : times sent so far.
-    result : MAV_RESULT of the ACK, or None (no ACK / not sent).
-    reason : human-readable outcome.
-    done : threading.Event set when finished.
-    """
-
-    def __init__(self, command, params):
-        self.command = int(command)
-        self.params = [float(p) for p in params] + [0.0] * (7 - len(params))
-        self.attempts = 0
-        self.sent_t = -math.inf
-        self.result = None
-        self.reason = ''
-        self.done = threading.Event()
-
-    @property
-    def accepted(self):
-        """True when the autopilot answered MAV_RESULT_ACCEPTED."""
-        return self.result == 0
-
-    def finish(self, result, reason):
-        self.result = result
-        self.reason = reason
-        self.done.set()
-
-    def wait(self, timeout):
-        """Block until finished or ``timeout`` [s]; return :attr:`accepted`."""
-        self.done.wait(timeout)
-        return self.accepted
-
-
-class SubplaneLink:
+class SubplaneLink(SetpointStream):
     """Session with one subplane's autopilot.
 
     Parameters
@@ -101,20 +70,34 @@ class SubplaneLink:
     bridge_cfg : paduav_control.bridge.config.BridgeConfig
     transport : object with read(), write(buf), pin(addr), can_send, fileno()
     clock : callable returning monotonic seconds
+    wall : callable returning Unix seconds (signing timestamps)
+    body : callable returning (q_body FLU->ENU xyzw or None, its time [s]) for the heading
+        offset estimate
     """
 
-    def __init__(self, cfg, bridge_cfg, transport, clock=time.monotonic):
+    def __init__(self, cfg, bridge_cfg, transport, clock=time.monotonic, wall=time.time,
+                 body=None):
         self.cfg = cfg
         self.bcfg = bridge_cfg
         self.transport = transport
         self.clock = clock
+        self.body = body or (lambda: (None, None))
         self.lock = threading.RLock()
         self.t0 = clock()
         self.mav = mavlink2.MAVLink(_Writer(self), srcSystem=cfg.source_system,
                                     srcComponent=cfg.source_component)
+        self.signing_clock = SigningClock(wall)
         if cfg.signing_key:
-            self._setup_signing(self.mav, sign_outgoing=True)
+            setup_signing(self.mav, cfg.signing_key, cfg.signing_link_id, True,
+                          cfg.allow_unsigned, wall)
         self.parsers = {}
+        self.events = deque(maxlen=64)  # (t, text): link, safety and command events
+        _, offboard_cm = set_mode_params(cfg.autopilot, cfg.offboard_mode)
+        self.sup = Supervisor(cfg.autopilot, offboard_cm, bridge_cfg.silence_timeout_s,
+                              self.events)
+        self.new_faults = deque()       # faults not yet acted on by the bridge (pair policy)
+        self.heading = HeadingOffset()
+        self.seq = SeqTracker()
         # Autopilot state
         self.last_heartbeat_t = None
         self.armed = False
@@ -130,6 +113,9 @@ class SubplaneLink:
         self.attitude_t = None
         self.last_statustext = ''
         self.statustexts = deque(maxlen=32)   # (t, severity, text)
+        self.params = {}                # firmware parameters read (PARAM_VALUE)
+        self.param_request_t = -math.inf
+        self.interval_request_t = -math.inf
         # Commands and streaming
         self.command = None           # latest validated SubplaneCommand
         self.command_t = None         # receipt time of the latest command [s, monotonic]
@@ -139,6 +125,7 @@ class SubplaneLink:
         self.commands_rejected = 0
         self.setpoints_sent = 0
         self.arrival_sends = 0        # setpoints sent at a command's arrival (send_on_arrival)
+        self.external_heading_sent = 0
         self.last_stream_t = None     # when the last setpoint left [s, monotonic]
         self.saturations = 0
         self.safe_action_active = True
@@ -147,31 +134,30 @@ class SubplaneLink:
         self.last_sent_setpoint = None
         self.next_stream_t = self.t0
         self.next_heartbeat_t = self.t0
+        self.next_external_heading_t = self.t0
         self.pending = {}
         self.link_up = False
         # Counters
         self.rx_counts = {}
         self.rx_foreign = 0
         self.rx_bad = 0
+        self.rx_bad_signature = 0
         self.rx_errors = 0
         self.rx_bytes = 0
-        self.drops = 0
-        self.last_seq = None
         self.tx_counts = {}
         self.link_down_events = 0
-        self.events = deque(maxlen=64)  # (t, text): link, safety and command events
+
+    @property
+    def drops(self):
+        """Frames of the autopilot lost so far (duplicates and late frames accounted)."""
+        return self.seq.lost
+
+    @property
+    def fault(self):
+        """The latched supervision :class:`~paduav_control.bridge.supervision.Fault` or None."""
+        return self.sup.fault
 
     # ------------------------------------------------------------------ parsing
-    def _setup_signing(self, mav, sign_outgoing):
-        mav.signing.secret_key = self.cfg.signing_key
-        mav.signing.sign_outgoing = sign_outgoing
-        mav.signing.link_id = self.cfg.signing_link_id
-        mav.signing.timestamp = signing_timestamp()
-        if self.cfg.allow_unsigned:
-            mav.signing.allow_unsigned_callback = lambda _mav, _msgid: True
-        else:
-            mav.signing.allow_unsigned_callback = None
-
     def _parser(self, address):
         parser = self.parsers.get(address)
         if parser is None:
@@ -181,7 +167,8 @@ class SubplaneLink:
                                       srcComponent=self.cfg.source_component)
             parser.robust_parsing = True
             if self.cfg.signing_key:
-                self._setup_signing(parser, sign_outgoing=False)
+                setup_signing(parser, self.cfg.signing_key, self.cfg.signing_link_id, False,
+                              self.cfg.allow_unsigned, self.signing_clock.wall)
             self.parsers[address] = parser
         return parser
 
@@ -215,12 +202,16 @@ class SubplaneLink:
                         accepted += 1
                 except Exception:  # noqa: BLE001 - a decodable frame with absurd content
                     self.rx_errors += 1
+            if self.cfg.signing_key and parser.signing.stream_timestamps:
+                self.signing_clock.observe_peer(max(parser.signing.stream_timestamps.values()))
         return accepted
 
     def _handle(self, msg, address, now):
         mtype = msg.get_type()
         if mtype == 'BAD_DATA':
             self.rx_bad += 1
+            if 'signature' in str(getattr(msg, 'reason', '')).lower():
+                self.rx_bad_signature += 1
             return False
         cfg = self.cfg
         if msg.get_srcSystem() != cfg.target_system or (
@@ -233,32 +224,21 @@ class SubplaneLink:
             # udpin: while the link is up, the autopilot is the address it was verified at.
             self.rx_foreign += 1
             return False
-        seq = msg.get_seq()
-        if self.last_seq is not None:
-            self.drops += (seq - self.last_seq - 1) % 256
-        self.last_seq = seq
+        appeared = self.sup.silent_for(now) > self.bcfg.silence_timeout_s
+        if appeared:
+            self.seq.reset()   # after a silence (a reboot restarts at 0) the sequence is new
+        kind = self.seq.update(msg.get_seq())
         self.rx_counts[mtype] = self.rx_counts.get(mtype, 0) + 1
+        if kind in ('duplicate', 'late') and mtype != 'COMMAND_ACK':
+            return False
+        self.sup.on_frame(now)
         if mtype == 'HEARTBEAT':
-            if msg.autopilot == mavlink2.MAV_AUTOPILOT_INVALID:
-                return False
-            if not self.link_up:
-                self.events.append((now, f'link up (heartbeat from {address})'))
-            self.last_heartbeat_t = now
-            self.link_up = True
-            self.transport.pin(address)
-            self.base_mode = int(msg.base_mode)
-            self.armed = bool(msg.base_mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED)
-            self.custom_mode = int(msg.custom_mode)
-            self.system_status = int(msg.system_status)
-            self.mav_autopilot = int(msg.autopilot)
-        elif mtype == 'ATTITUDE_QUATERNION':
-            q = np.array([msg.q1, msg.q2, msg.q3, msg.q4], dtype=float)
-            rates = np.array([msg.rollspeed, msg.pitchspeed, msg.yawspeed], dtype=float)
-            if (np.all(np.isfinite(q)) and np.all(np.isfinite(rates))
-                    and abs(np.linalg.norm(q) - 1.0) < 0.1):
-                self.attitude_q = frames.ros_q_from_mavlink(q)
-                self.attitude_rates = frames.vec_frd_to_flu(rates)
-                self.attitude_t = now
+            return self._on_heartbeat(msg, address, now, appeared)
+        if hasattr(msg, 'time_boot_ms') and mtype in ('ATTITUDE_QUATERNION', 'SYSTEM_TIME',
+                                                      'ATTITUDE'):
+            self._fault(self.sup.on_time_boot(now, msg.time_boot_ms))
+        if mtype == 'ATTITUDE_QUATERNION':
+            self._on_attitude(msg, now)
         elif mtype == 'SYS_STATUS':
             self.voltage = msg.voltage_battery / 1000.0 if msg.voltage_battery != 65535 \
                 else math.nan
@@ -267,6 +247,12 @@ class SubplaneLink:
                 else math.nan
         elif mtype == 'COMMAND_ACK':
             self._on_ack(msg, now)
+        elif mtype == 'PARAM_VALUE':
+            name = msg.param_id if isinstance(msg.param_id, str) else bytes(
+                msg.param_id).decode('ascii', 'replace')
+            name = name.rstrip('\x00')
+            if name in PARAMS[cfg.autopilot] and math.isfinite(msg.param_value):
+                self.params[name] = float(msg.param_value)
         elif mtype == 'STATUSTEXT':
             text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode(
                 'utf-8', 'replace')
@@ -274,6 +260,42 @@ class SubplaneLink:
             self.last_statustext = text
             self.statustexts.append((now, int(msg.severity), text))
         return True
+
+    def _on_heartbeat(self, msg, address, now, appeared):
+        if msg.autopilot == mavlink2.MAV_AUTOPILOT_INVALID:
+            return False
+        if not self.link_up:
+            self.events.append((now, f'link up (heartbeat from {address})'))
+        self.last_heartbeat_t = now
+        first = not self.link_up or appeared
+        self.link_up = True
+        self.transport.pin(address)
+        self.base_mode = int(msg.base_mode)
+        self.armed = bool(msg.base_mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED)
+        self.custom_mode = int(msg.custom_mode)
+        self.system_status = int(msg.system_status)
+        was = self.sup.autopilot_matches
+        self.mav_autopilot = int(msg.autopilot)
+        self._fault(self.sup.on_heartbeat(now, self.armed, self.custom_mode, msg.autopilot))
+        if self.sup.autopilot_matches is False and was is not False:
+            self.events.append((now, f'HEARTBEAT.autopilot {msg.autopilot} is not the '
+                                f'configured {self.cfg.autopilot}: no mode commands'))
+        if first:
+            self.interval_request_t = self.param_request_t = -math.inf
+        return True
+
+    def _on_attitude(self, msg, now):
+        q = np.array([msg.q1, msg.q2, msg.q3, msg.q4], dtype=float)
+        rates = np.array([msg.rollspeed, msg.pitchspeed, msg.yawspeed], dtype=float)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(rates))
+                and abs(np.linalg.norm(q) - 1.0) < 0.1):
+            return
+        self.attitude_q = frames.ros_q_from_mavlink(q)
+        self.attitude_rates = frames.vec_frd_to_flu(rates)
+        self.attitude_t = now
+        qb, tb = self.body()
+        if qb is not None and now - tb <= self.bcfg.body_attitude_timeout_s:
+            self.heading.update(qb, self.attitude_q, now)
 
     def _on_ack(self, msg, now):
         tgt = getattr(msg, 'target_system', 0)
@@ -289,70 +311,24 @@ class SubplaneLink:
         pend.finish(int(msg.result), name)
         self.events.append((now, f'COMMAND_ACK {pend.command}: {name}'))
 
-    # ----------------------------------------------------------------- commands in
-    def submit_command(self, cmd, now=None):
-        """Take the controller's latest command for this subplane.
+    # ----------------------------------------------------------------- supervision
+    def _fault(self, fault):
+        """Act on a new supervision fault: stop streaming at once, queue it for the bridge."""
+        if fault is None:
+            return
+        self.streaming = False
+        self._safe(fault.t, f'ERROR {fault.kind}: {fault.text}; re-engage with set_offboard')
+        self.new_faults.append(fault)
 
-        Parameters
-        ----------
-        cmd : paduav_control.core.types.SubplaneCommand
-        now : float, optional
-            Receipt time [s, the link's clock]; staleness is measured from it.
-
-        Returns
-        -------
-        str or None
-            None when accepted, else the rejection reason (the command is not sent and the
-            subplane goes to its safe action until a valid command arrives).
-        """
+    def raise_fault(self, kind, text, now=None):
+        """Latch a fault from outside (the bridge's pair policy, the emergency service)."""
         now = self.clock() if now is None else now
         with self.lock:
-            self.commands_received += 1
-            reason = sp.validate(cmd, self.cfg)
-            setpoint = None
-            if reason is None:
-                try:
-                    setpoint = sp.encode(cmd, self.cfg)
-                except (ValueError, FloatingPointError) as exc:
-                    reason = f'cannot encode: {exc}'
-            if reason is not None:
-                self.commands_rejected += 1
-                self.command = None
-                self.command_setpoint = None
-                self.command_t = None
-                self.rejected_reason = reason
-                self.events.append((now, f'command rejected: {reason}'))
-                self._safe(now, 'rejected command: ' + reason)
-                if self.cfg.safe_action == 'stop_streaming':
-                    self.streaming = False
-                return reason
-            if setpoint.saturated or bool(cmd.saturated):
-                self.saturations += 1
-            self.command = cmd
-            self.command_t = now
-            self.command_setpoint = setpoint
-            self.rejected_reason = ''
-            if self.bcfg.send_on_arrival and self.link_up:
-                self._send_on_arrival(now)
-            return None
-
-    def _send_on_arrival(self, now):
-        """Send the new command's setpoint now, at most ``max_send_rate_hz``.
-
-        The stream timer stays the keep-alive and the staleness guard: it is pushed back one
-        stream period after this send, so with commands arriving faster than
-        ``stream_rate_hz`` every setpoint leaves on arrival and the timer never fires. A command
-        arriving sooner than ``1 / max_send_rate_hz`` after the last setpoint waits for the
-        timer, moved to the end of that gap (the newest command then goes out).
-        """
-        gap = 1.0 / self.bcfg.max_send_rate_hz
-        if self.last_stream_t is not None and now - self.last_stream_t < gap:
-            self.next_stream_t = min(self.next_stream_t, self.last_stream_t + gap)
-            return
-        self._stream(now)
-        if self.streaming:
-            self.arrival_sends += 1
-        self.next_stream_t = now + 1.0 / self.bcfg.stream_rate_hz
+            fault = self.sup.raise_fault(kind, text, now)
+            if fault is not None:
+                self.streaming = False
+                self._safe(now, f'ERROR {kind}: {text}; re-engage with set_offboard')
+            return fault
 
     # ----------------------------------------------------------------- commands out
     def send_command(self, command, params):
@@ -383,9 +359,29 @@ class SubplaneLink:
         pend.sent_t = now
 
     def _send(self, msg):
+        if self.cfg.signing_key:
+            self.signing_clock.before_send(self.mav)
         self.mav.send(msg)
         name = msg.get_type()
         self.tx_counts[name] = self.tx_counts.get(name, 0) + 1
+
+    def _request_streams(self, now):
+        """SET_MESSAGE_INTERVAL for the streams supervision needs; PARAM_REQUEST_READ."""
+        cfg = self.cfg
+        if now - self.interval_request_t >= INTERVAL_RETRY_S and (
+                self.attitude_t is None or now - self.attitude_t > self.bcfg.silence_timeout_s):
+            self.interval_request_t = now
+            for msg_id, rate in ((MSG_ATTITUDE_QUATERNION, self.bcfg.attitude_rate_hz),
+                                 (MSG_SYS_STATUS, self.bcfg.sys_status_rate_hz)):
+                self._send(self.mav.command_long_encode(
+                    cfg.target_system, cfg.target_component, MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+                    float(msg_id), 1e6 / rate, 0, 0, 0, 0, 0))
+        missing = [p for p in PARAMS[cfg.autopilot] if p not in self.params]
+        if missing and now - self.param_request_t >= PARAM_RETRY_S:
+            self.param_request_t = now
+            for name in missing:
+                self._send(self.mav.param_request_read_encode(
+                    cfg.target_system, cfg.target_component, name.encode('ascii'), -1))
 
     # ----------------------------------------------------------------- periodic
     def _link_ok(self, now):
@@ -398,7 +394,7 @@ class SubplaneLink:
         return int((now - self.t0) * 1000.0) & 0xFFFFFFFF
 
     def tick(self, now=None):
-        """Run the timers: link state, heartbeat, setpoint stream, command retries.
+        """Run the timers: supervision, link state, heartbeat, setpoints, requests, retries.
 
         Returns
         -------
@@ -407,6 +403,12 @@ class SubplaneLink:
         """
         now = self.clock() if now is None else now
         with self.lock:
+            self._fault(self.sup.check_silence(now))
+            if (self.sup.expect_offboard and self.command_t is not None
+                    and now - self.command_t > self.bcfg.command_timeout_s):
+                self._fault(self.sup.raise_fault(
+                    'stale_command', f'no fresh command for {now - self.command_t:.2f} s',
+                    now, self.command_t))
             up = self._link_ok(now)
             if self.link_up and not up:
                 self.link_down_events += 1
@@ -420,10 +422,16 @@ class SubplaneLink:
                     self._send(self.mav.heartbeat_encode(
                         mavlink2.MAV_TYPE_ONBOARD_CONTROLLER, mavlink2.MAV_AUTOPILOT_INVALID,
                         0, 0, mavlink2.MAV_STATE_ACTIVE))
+            if up:
+                self._request_streams(now)
             if now >= self.next_stream_t:
                 period = 1.0 / self.bcfg.stream_rate_hz
                 self.next_stream_t = max(self.next_stream_t + period, now + 0.25 * period)
                 self._stream(now)
+            if (self.bcfg.heading_alignment == 'external_heading' and up
+                    and now >= self.next_external_heading_t):
+                self.next_external_heading_t = now + 1.0 / EXTERNAL_HEADING_HZ
+                self._send_external_heading(now)
             for pend in list(self.pending.values()):
                 if pend.done.is_set():
                     continue
@@ -434,61 +442,10 @@ class SubplaneLink:
                     elif self._link_ok(now):
                         self._send_pending(pend, now)
             self.pending = {k: p for k, p in self.pending.items() if not p.done.is_set()}
-            return min(self.next_stream_t, self.next_heartbeat_t, now + self.bcfg.ack_timeout_s)
-
-    def _safe(self, now, reason):
-        if not self.safe_action_active or self.safe_reason != reason:
-            self.events.append((now, f'safe action {self.cfg.safe_action}: {reason}'))
-        self.safe_action_active = True
-        self.safe_reason = reason
-
-    def _stream(self, now):
-        if not self.link_up:
-            reason = 'link down'
-        elif self.rejected_reason:
-            reason = 'rejected command: ' + self.rejected_reason
-        elif self.command_t is None:
-            reason = 'no command yet'
-        elif now - self.command_t > self.bcfg.command_timeout_s:
-            reason = f'stale command (older than {self.bcfg.command_timeout_s:.3g} s)'
-        else:
-            reason = None
-        if reason is None:
-            setpoint = self.command_setpoint
-            if self.safe_action_active:
-                self.events.append((now, 'fresh command: streaming'))
-            self.safe_action_active = False
-            self.safe_reason = ''
-        else:
-            setpoint = None
-            if self.link_up and self.cfg.safe_action == 'level_hover':
-                # Level at the current heading; without a fresh attitude the heading is unknown
-                # and a level setpoint could command a yaw turn, so nothing is sent then.
-                if self.attitude_t is not None and now - self.attitude_t <= ATTITUDE_FRESH_S:
-                    yaw = frames.yaw_of(frames.quat_enu_flu_to_ned_frd(self.attitude_q))
-                    setpoint = sp.level_hover(self.cfg, yaw)
-                else:
-                    reason += '; no fresh ATTITUDE_QUATERNION: not streaming'
-            self._safe(now, reason)
-        if setpoint is None:
-            self.streaming = False
-            return
-        self._send(self._setpoint_message(setpoint, now))
-        self.setpoints_sent += 1
-        self.last_stream_t = now
-        self.last_sent_setpoint = setpoint
-        self.streaming = True
-
-    def _setpoint_message(self, s, now):
-        cfg = self.cfg
-        if s.kind == sp.KIND_ACTUATOR:
-            return self.mav.set_actuator_control_target_encode(
-                int((now - self.t0) * 1e6), 0, cfg.target_system, cfg.target_component,
-                [float(c) for c in s.controls])
-        return self.mav.set_attitude_target_encode(
-            self.time_boot_ms(now), cfg.target_system, cfg.target_component, s.type_mask,
-            [float(c) for c in s.q], float(s.rates[0]), float(s.rates[1]), float(s.rates[2]),
-            float(s.thrust))
+            due = min(self.next_stream_t, self.next_heartbeat_t, now + self.bcfg.ack_timeout_s)
+            if self.sup.engaged:
+                due = min(due, now + 0.25 * self.bcfg.silence_timeout_s)
+            return due
 
     # ----------------------------------------------------------------- reporting
     def heartbeat_age(self, now=None):

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from paduav_control.bridge import frames
+from paduav_control.bridge import frames, heading
 
 # SET_ATTITUDE_TARGET type_mask bits (MAVLink common.xml, ATTITUDE_TARGET_TYPEMASK).
 TM_ROLL_RATE_IGNORE = 1
@@ -23,6 +23,28 @@ TM_PITCH_RATE_IGNORE = 2
 TM_YAW_RATE_IGNORE = 4
 TM_THROTTLE_IGNORE = 64
 TM_ATTITUDE_IGNORE = 128
+
+TM_RATES_IGNORE = TM_ROLL_RATE_IGNORE | TM_PITCH_RATE_IGNORE | TM_YAW_RATE_IGNORE  # 7
+
+# SET_ATTITUDE_TARGET type_mask per (firmware, profile, rate feed-forward); docs/mavlink_bridge.md
+# gives the firmware source each entry rests on. Rates are all or none (ArduCopter rejects a
+# partial rate mask); rate feed-forward is sent only where the configuration asks for it.
+TYPE_MASKS = {
+    ('px4', 'attitude_thrust', False): TM_RATES_IGNORE,
+    ('px4', 'attitude_thrust', True): 0,
+    ('px4', 'rates_thrust', False): TM_ATTITUDE_IGNORE,
+    ('ardupilot', 'attitude_thrust', False): TM_RATES_IGNORE,
+    ('ardupilot', 'attitude_thrust', True): 0,
+    ('ardupilot', 'rates_thrust', False): TM_ATTITUDE_IGNORE,
+}
+
+
+def type_mask(cfg):
+    """SET_ATTITUDE_TARGET type_mask of subplane ``cfg`` (:data:`TYPE_MASKS`)."""
+    profile = cfg.profile
+    ff = bool(cfg.rate_feedforward) and profile == 'attitude_thrust'
+    return TYPE_MASKS[(cfg.autopilot, profile, ff)]
+
 
 KIND_ATTITUDE = 'attitude_target'
 KIND_ACTUATOR = 'actuator_controls'
@@ -91,14 +113,16 @@ def validate(cmd, cfg):
     return None
 
 
-def encode(cmd, cfg):
+def encode(cmd, cfg, heading_offset=0.0):
     """Convert a validated command into the :class:`Setpoint` of the subplane's profile.
 
     ``actuator_controls``: torque FLU -> FRD, each axis divided by ``torque_max_nm`` and clipped
     to [-1, 1]; thrust through the calibration curve into control 3.
-    ``attitude_thrust``: ``q_d`` (subplane FLU -> ENU) -> FRD -> NED, ``omega_d`` FLU -> FRD as
-    feed-forward, type_mask 0.
+    ``attitude_thrust``: ``q_d`` (subplane FLU -> ENU) -> FRD -> NED, type_mask 7 (rates
+    ignored), or 0 with ``omega_d`` FLU -> FRD as feed-forward when ``rate_feedforward`` is set.
     ``rates_thrust``: ``omega_d`` FLU -> FRD with the attitude ignored (type_mask 128).
+    ``heading_offset`` [rad]: the autopilot's heading offset (``bridge.heading``); ``q_d`` is
+    rotated into that autopilot's world first.
     """
     thrust, sat = cfg.thrust_curve.normalise(float(cmd.thrust))
     if cfg.profile == 'actuator_controls':
@@ -111,8 +135,13 @@ def encode(cmd, cfg):
         return Setpoint(kind=KIND_ACTUATOR, controls=controls, thrust=thrust, saturated=sat)
     rates = frames.vec_flu_to_frd(cmd.omega_d)
     if cfg.profile == 'attitude_thrust':
-        q = frames.mavlink_q_from_ros(cmd.q_d)
-        return Setpoint(kind=KIND_ATTITUDE, type_mask=0, q=q, rates=rates, thrust=thrust,
+        q_d = heading.to_autopilot_frame(cmd.q_d, heading_offset) if heading_offset \
+            else cmd.q_d
+        q = frames.mavlink_q_from_ros(q_d)
+        mask = type_mask(cfg)
+        if mask & TM_RATES_IGNORE:
+            rates = np.zeros(3)
+        return Setpoint(kind=KIND_ATTITUDE, type_mask=mask, q=q, rates=rates, thrust=thrust,
                         saturated=sat)
     if cfg.profile == 'rates_thrust':
         return Setpoint(kind=KIND_ATTITUDE, type_mask=TM_ATTITUDE_IGNORE,
@@ -129,4 +158,5 @@ def level_hover(cfg, yaw_ned):
     """
     q = frames.xyzw_to_wxyz(frames.level_attitude_ned(yaw_ned if math.isfinite(yaw_ned) else 0.0))
     thrust, _ = cfg.thrust_curve.normalise(cfg.hover_thrust_n)
-    return Setpoint(kind=KIND_ATTITUDE, type_mask=0, q=q, rates=np.zeros(3), thrust=thrust)
+    return Setpoint(kind=KIND_ATTITUDE, type_mask=TM_RATES_IGNORE, q=q, rates=np.zeros(3),
+                    thrust=thrust)

@@ -9,7 +9,14 @@ Publishes
     (diagnostic_msgs/DiagnosticArray: message rates, drops, heartbeat age, safety state),
     ``/paduav/bridge/joint_states`` (sensor_msgs/JointState: estimated beta1, beta2).
 Services (std_srvs/Trigger, both subplanes together, both or neither)
-    ``~/arm``, ``~/disarm``, ``~/set_offboard``.
+    ``~/arm``, ``~/disarm``, ``~/set_offboard`` (also the re-engage after a fault);
+    std_srvs/SetBool, ``data: true`` is the confirmation (false: refused, nothing sent):
+    ``~/emergency_disarm`` (forced disarm of both), ``~/emergency_terminate`` (flight
+    termination of both).
+
+Supervision faults (a subplane disarmed, out of offboard, rebooted, silent, ...) are reported
+from the bridge's I/O thread the moment they are detected: an ERROR on ``/diagnostics`` and in
+the log, and in the next ``bridge_status`` (``safe_reason`` starting with ``ERROR``).
 
 Parameters
 ----------
@@ -27,6 +34,7 @@ from concurrent.futures import ThreadPoolExecutor
 import math
 import os
 import sys
+import threading
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: I100
 from nav_msgs.msg import Odometry
@@ -44,7 +52,7 @@ from rclpy.executors import (
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import BatteryState, JointState
-from std_srvs.srv import Trigger
+from std_srvs.srv import SetBool, Trigger
 
 from paduav_control.bridge.bridge import Bridge
 from paduav_control.bridge.config import config_from_tree, ConfigError, KNOWN_TOP_KEYS
@@ -146,6 +154,10 @@ class MavlinkBridgeNode(Node):
             self.create_service(Trigger, name, lambda req, res, fn=fn, name=name:
                                 self._on_trigger(fn, name, res),
                                 callback_group=self.service_group)
+        for action in ('disarm', 'terminate'):
+            self.create_service(SetBool, f'~/emergency_{action}', lambda req, res, a=action:
+                                self._on_emergency(a, req, res),
+                                callback_group=self.service_group)
         self.create_timer(1.0 / self.cfg.status_rate_hz, self._publish_status,
                           callback_group=data_group, clock=self.steady)
         self.create_timer(1.0, self._publish_diagnostics, callback_group=data_group,
@@ -153,6 +165,8 @@ class MavlinkBridgeNode(Node):
         self._last_counts = {}
         self._last_diag_t = None
         self._last_safe = {1: None, 2: None}
+        self._diag_lock = threading.Lock()
+        self.bridge.fault_listeners.append(self._on_fault)
         self.bridge.start()
         for link in self.bridge.links:
             c = link.cfg
@@ -205,6 +219,21 @@ class MavlinkBridgeNode(Node):
         log = self.get_logger().info if ok else self.get_logger().error
         log(f'{name}: {message}')
         return response
+
+    def _on_emergency(self, action, request, response):
+        self.get_logger().error(f'emergency {action} requested (confirmed={request.data})')
+        try:
+            ok, message = self.bridge.emergency(action, bool(request.data))
+        except Exception as exc:  # noqa: BLE001 - a service must answer
+            ok, message = False, f'internal error: {exc!r}'
+        response.success, response.message = bool(ok), message
+        self.get_logger().error(f'emergency {action}: {message}')
+        return response
+
+    def _on_fault(self, subplane, fault):
+        """Bridge I/O thread: a supervision fault was latched; report it at once."""
+        self.get_logger().error(f'subplane {subplane}: ERROR {fault.kind}: {fault.text}')
+        self._publish_diagnostics(rates=False)
 
     # ----------------------------------------------------------------- outputs
     def _publish_status(self):
@@ -266,10 +295,15 @@ class MavlinkBridgeNode(Node):
         js.position = betas
         self.joint_pub.publish(js)
 
-    def _publish_diagnostics(self):
+    def _publish_diagnostics(self, rates=True):
+        with self._diag_lock:
+            self._publish_diagnostics_locked(rates)
+
+    def _publish_diagnostics_locked(self, rates):
         now = self._now()
         dt = None if self._last_diag_t is None else now - self._last_diag_t
-        self._last_diag_t = now
+        if rates:
+            self._last_diag_t = now
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         for i in (1, 2):
@@ -278,10 +312,17 @@ class MavlinkBridgeNode(Node):
             s.name = f'mavlink_bridge: subplane{i}'
             s.hardware_id = self.cfg.subplanes[i - 1].url
             level, text = 0, 'streaming' if st.streaming else 'idle'
-            if not st.link_up:
+            if st.fault:
+                level, text = 2, st.fault
+            elif not st.link_up:
                 level, text = 2, 'link down'
+            elif st.autopilot_ok is False:
+                level, text = 2, f'HEARTBEAT.autopilot is not {st.autopilot}: no mode commands'
             elif st.safe_action_active and st.setpoints_sent:
                 level, text = 1, 'safe action: ' + st.safe_reason
+            if st.clock_problem:
+                level = max(level, 1)
+                text += '; ' + st.clock_problem
             if math.isfinite(st.joint_off_axis) and st.joint_off_axis > self.cfg.max_off_axis:
                 level = max(level, 1)
                 text += f'; joint estimate off-axis {math.degrees(st.joint_off_axis):.1f} deg'
@@ -299,10 +340,15 @@ class MavlinkBridgeNode(Node):
                 'joint_angle_estimate': st.joint_angle_estimate,
                 'joint_off_axis': st.joint_off_axis,
                 'loop_errors': self.bridge.loop_errors,
+                'fault': st.fault, 'duplicates': st.duplicates, 'reordered': st.reordered,
+                'heading_offset_deg': f'{math.degrees(st.heading_offset):.2f}',
+                'heading_known': st.heading_known, 'autopilot_ok': st.autopilot_ok,
+                'rx_bad_signature': st.rx_bad_signature, 'clock_problem': st.clock_problem,
             }
+            values.update({f'param.{k}': v for k, v in st.params.items()})
             counts = {f'rx.{k}': v for k, v in st.rx_counts.items()}
             counts.update({f'tx.{k}': v for k, v in st.tx_counts.items()})
-            for key, total in counts.items():
+            for key, total in counts.items() if rates else ():
                 prev = self._last_counts.get((i, key))
                 if dt and prev is not None:
                     values[f'{key}.rate_hz'] = f'{(total - prev) / dt:.1f}'

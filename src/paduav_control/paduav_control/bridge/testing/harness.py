@@ -1,7 +1,10 @@
 """Loopback harness: a bridge wired to two simulated autopilots over real UDP on 127.0.0.1."""
 
 import copy
+import threading
 import time
+
+import numpy as np
 
 from paduav_control.bridge.bridge import Bridge
 from paduav_control.bridge.config import config_from_tree
@@ -30,6 +33,10 @@ def deep_update(base, extra):
     return out
 
 
+# Body level and facing north (ENU yaw 90 deg): the heading of a SimAutopilot at its default
+# attitude (identity FRD -> NED), so the heading offsets are zero.
+BODY_NORTH = np.array([0.0, 0.0, np.sin(np.pi / 4), np.cos(np.pi / 4)])
+
 BASE_TREE = {
     'stream_rate_hz': 50.0,
     'command_timeout_s': 0.2,
@@ -43,6 +50,16 @@ BASE_TREE = {
                   'profile': 'attitude_thrust',
                   'thrust_calibration': {'type': 'linear', 'thrust_max_n': 40.0}},
 }
+
+
+def sim_defaults(cfg, sub):
+    """SimAutopilot arguments for subplane config ``sub``.
+
+    Its ids, its firmware, and the offboard-loss timeout set to ``offboard_loss_timeout_s`` as
+    docs/mavlink_bridge.md asks of the autopilots.
+    """
+    return dict(sysid=sub.target_system, autopilot=sub.autopilot,
+                com_of_loss_t=cfg.offboard_loss_timeout_s)
 
 
 class Loopback:
@@ -64,9 +81,18 @@ class Loopback:
         self.sims = []
         for i, link in enumerate(self.bridge.links):
             port = link.transport.local_address[1]
-            kw = dict(sysid=link.cfg.target_system, autopilot=link.cfg.autopilot)
+            kw = sim_defaults(self.cfg, link.cfg)
             kw.update(sim_kwargs[i])
             self.sims.append(SimAutopilot(f'udpout:127.0.0.1:{port}', **kw).start())
+        # The body odometry the node would forward: the heading offsets are known and zero.
+        self.body_q = BODY_NORTH.copy()
+        self._stop = threading.Event()
+        self._body = threading.Thread(target=self._feed_body, daemon=True)
+        self._body.start()
+
+    def _feed_body(self):
+        while not self._stop.wait(0.02):
+            self.bridge.set_body_attitude(self.body_q)
 
     def wait_up(self, timeout=10.0):
         """Wait until both links are up."""
@@ -74,6 +100,8 @@ class Loopback:
 
     def close(self):
         """Stop everything."""
+        self._stop.set()
+        self._body.join(1.0)
         self.bridge.stop()
         for sim in self.sims:
             sim.stop()
