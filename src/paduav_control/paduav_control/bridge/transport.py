@@ -13,6 +13,7 @@ URL forms (as pymavlink): ``udpin:HOST:PORT`` (listen; PX4's offboard link sends
 """
 
 import errno
+import fcntl
 import os
 import socket
 import termios
@@ -35,6 +36,9 @@ def _host_port(rest, url):
 class UdpTransport:
     """Non-blocking UDP socket bound (udpin) or aimed (udpout) as the URL says.
 
+    A udpin port is bound exclusively: a port already in use is a :class:`TransportError` at
+    start, and while the bridge holds it another process's bind fails (``EADDRINUSE``).
+
     Parameters
     ----------
     url : str
@@ -50,7 +54,8 @@ class UdpTransport:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             if self.server:
-                self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+                # Exclusive: no SO_REUSEADDR / SO_REUSEPORT, so (on Linux) no second socket can
+                # bind this port, on any address, and take the autopilot's datagrams.
                 self.sock.bind((host, port))
                 self.peer = None
             else:
@@ -174,7 +179,9 @@ class SerialTransport:
             attrs[6][termios.VTIME] = 0
             termios.tcsetattr(fd, termios.TCSANOW, attrs)
             termios.tcflush(fd, termios.TCIOFLUSH)
-        except termios.error as exc:
+            # Exclusive: further open()s of the tty fail with EBUSY (except for root).
+            fcntl.ioctl(fd, termios.TIOCEXCL)
+        except (termios.error, OSError) as exc:
             os.close(fd)
             if initial:
                 raise TransportError(f'{self.url!r}: not a serial port: {exc}') from exc
