@@ -158,3 +158,117 @@ def test_node_process_streams_arms_and_reports():
         for sim in sims:
             sim.stop()
     assert proc.returncode == 0, out
+
+
+def test_node_reports_a_mode_change_at_once_and_acts_on_the_other():
+    """RC mode change on subplane 1 in flight: ERROR on /diagnostics, bridge_status and the
+    log, measured from the stand-in's HEARTBEAT that shows it; subplane 2 to AUTO.LAND."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+    from std_srvs.srv import SetBool, Trigger
+
+    from paduav_msgs.msg import BridgeStatus, SubplaneCommand
+
+    ports = [_free_udp_port(), _free_udp_port()]
+    env = dict(os.environ)
+    env['PYTHONPATH'] = PKG_ROOT + os.pathsep + env.get('PYTHONPATH', '')
+    env.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 90 + 5))
+    cmd = [sys.executable, '-m', 'paduav_control.nodes.mavlink_bridge', '--ros-args',
+           '-p', f'subplane1.url:=udpin:127.0.0.1:{ports[0]}',
+           '-p', f'subplane2.url:=udpin:127.0.0.1:{ports[1]}', '-p', 'ack_timeout_s:=0.3']
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+    sims = []
+    rclpy.init(args=None, domain_id=int(env['ROS_DOMAIN_ID']))
+    node = rclpy.create_node('bridge_fault_test')
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    try:
+        sims = [SimAutopilot(f'udpout:127.0.0.1:{p}', sysid=i + 1).start()
+                for i, p in enumerate(ports)]
+        statuses, errors = {}, []
+
+        def on_status(m):
+            statuses[m.subplane] = m
+            if m.safe_reason.startswith('ERROR') and not any(e[0] == 'status' for e in errors):
+                errors.append(('status', time.monotonic(), m.safe_reason))
+
+        def on_diag(arr):
+            for st in arr.status:
+                if st.name.endswith('subplane1') and st.level == bytes([2]) \
+                        and 'mode_left' in st.message:
+                    errors.append(('diag', time.monotonic(), st.message))
+
+        for i in (1, 2):
+            node.create_subscription(BridgeStatus, f'/paduav/subplane{i}/bridge_status',
+                                     on_status, 10)
+        node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 50)
+        pubs = {i: node.create_publisher(SubplaneCommand, f'/paduav/subplane{i}/command', 10)
+                for i in (1, 2)}
+        odom_pub = node.create_publisher(Odometry, '/paduav/odom', 10)
+        clients = {n: node.create_client(Trigger, f'/mavlink_bridge/{n}')
+                   for n in ('arm', 'set_offboard')}
+        emergency = node.create_client(SetBool, '/mavlink_bridge/emergency_disarm')
+
+        def tick():
+            o = Odometry()
+            o.pose.pose.orientation.z = math.sin(math.pi / 4)   # facing north, as the sims
+            o.pose.pose.orientation.w = math.cos(math.pi / 4)
+            odom_pub.publish(o)
+            for i in (1, 2):
+                m = SubplaneCommand()
+                m.subplane = i
+                m.thrust = 18.0
+                m.orientation_desired.w = 1.0
+                pubs[i].publish(m)
+            ex.spin_once(timeout_sec=0.02)
+            assert proc.poll() is None, proc.stdout.read()
+
+        def until(pred, timeout):
+            end = time.monotonic() + timeout
+            while time.monotonic() < end and not pred():
+                tick()
+            return pred()
+
+        def call(client, request):
+            assert client.wait_for_service(timeout_sec=10.0)
+            fut = client.call_async(request)
+            assert until(fut.done, 30.0)
+            return fut.result()
+
+        assert until(lambda: all(i in statuses and statuses[i].streaming for i in (1, 2)), 30.0)
+        until(lambda: False, 1.5)                       # heading offsets and parameters known
+        for name in ('arm', 'set_offboard'):
+            res = call(clients[name], Trigger.Request())
+            assert res.success, (name, res.message)
+        assert sims[0].in_offboard and sims[1].in_offboard and sims[0].armed
+        t_change = time.monotonic()
+        sims[0].rc_mode_change('POSCTL')
+        assert until(lambda: {e[0] for e in errors} >= {'diag', 'status'}, 15.0), errors
+        t_frame = sims[0].first_sent('HEARTBEAT', t_change, lambda a, m: m == 3 << 16)
+        lat = {kind: t - t_frame for kind, t, _ in errors if kind in ('diag', 'status')}
+        print(f'node report latency (wall, loaded machine): /diagnostics '
+              f'{lat["diag"] * 1e3:.1f} ms, bridge_status {lat["status"] * 1e3:.1f} ms')
+        # Far below the 3 s heartbeat timeout: the fault path reported it, not the link loss.
+        assert 0.0 <= lat['diag'] < 3.0 and 0.0 <= lat['status'] < 3.0, lat
+        assert until(lambda: sims[1].custom_mode == (6 << 24) | (4 << 16), 10.0)   # AUTO.LAND
+        # Emergency disarm: refused without the confirmation, both disarmed with it.
+        res = call(emergency, SetBool.Request(data=False))
+        assert not res.success and sims[1].armed
+        res = call(emergency, SetBool.Request(data=True))
+        assert res.success, res.message
+        assert not sims[0].armed and not sims[1].armed
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        proc.send_signal(signal.SIGINT)
+        try:
+            out, _ = proc.communicate(timeout=15.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, _ = proc.communicate()
+        for sim in sims:
+            sim.stop()
+    assert proc.returncode == 0, out
+    assert 'ERROR mode_left' in out, out[-2000:]
