@@ -161,8 +161,11 @@ def test_node_process_streams_arms_and_reports():
 
 
 def test_node_reports_a_mode_change_at_once_and_acts_on_the_other():
-    """RC mode change on subplane 1 in flight: ERROR on /diagnostics, bridge_status and the
-    log, measured from the stand-in's HEARTBEAT that shows it; subplane 2 to AUTO.LAND."""
+    """RC mode change on subplane 1 in flight: reported at once, subplane 2 to AUTO.LAND.
+
+    ERROR on /diagnostics, bridge_status and the log, the latency measured from the stand-in's
+    HEARTBEAT that shows the change.
+    """
     from diagnostic_msgs.msg import DiagnosticArray
     from nav_msgs.msg import Odometry
     from rclpy.executors import SingleThreadedExecutor

@@ -25,7 +25,8 @@ import numpy as np
 
 from paduav_control.bridge.bridge import Bridge
 from paduav_control.bridge.config import config_from_tree
-from paduav_control.bridge.testing.harness import BASE_TREE, deep_update, wait_for
+from paduav_control.bridge.modes import px4_custom_mode
+from paduav_control.bridge.testing.harness import BASE_TREE, BODY_NORTH, deep_update, wait_for
 from paduav_control.bridge.testing.sim_autopilot import SimAutopilot
 from paduav_control.core.types import SubplaneCommand
 
@@ -48,8 +49,8 @@ def main(argv=None):
     outs = [_port(), _port()]
     tree = deep_update(BASE_TREE, {
         'ack_timeout_s': 0.5,
-        'subplane1': {'url': f'udpin:127.0.0.1:{outs[0]}'},
-        'subplane2': {'url': f'udpin:127.0.0.1:{outs[1]}'}})
+        'subplane1': {'url': f'udpin:127.0.0.1:{outs[0]}', 'rate_feedforward': True},
+        'subplane2': {'url': f'udpin:127.0.0.1:{outs[1]}', 'rate_feedforward': True}})
     bridge = Bridge(config_from_tree(tree))
     bridge.start()
     logdir = tempfile.mkdtemp(prefix='router_check_')
@@ -74,6 +75,7 @@ def main(argv=None):
         stop = [False]
 
         def feed():
+            bridge.set_body_attitude(BODY_NORTH)     # the odometry: heading offsets known
             for i in (1, 2):
                 bridge.submit_command(SubplaneCommand(subplane=i, thrust=20.0, q_d=q,
                                                       omega_d=np.array([0.1, 0.2, 0.3])))
@@ -104,8 +106,9 @@ def main(argv=None):
         check('arm both-or-neither', not ok and not any(s.armed for s in sims), msg)
         stop[0] = True
         th.join(10.0)
-        check('offboard failsafe after commands stop',
-              wait_for(lambda: all(s.failovers for s in sims), 5.0))
+        land = px4_custom_mode(4, 6)
+        check('both to AUTO.LAND after commands stop (pair policy)',
+              wait_for(lambda: all(s.custom_mode == land for s in sims), 5.0))
         st = bridge.status(1)
         print(f'info subplane 1: rx_foreign={st.rx_foreign} drops={st.drops} '
               f'setpoints_sent={st.setpoints_sent}', flush=True)
