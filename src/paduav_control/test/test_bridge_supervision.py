@@ -79,6 +79,21 @@ def test_one_way_link_loss_px4_failsafe_reported():
     assert rig.run_until(lambda: s2.custom_mode == px4_mode['AUTO.LAND'], 2.0)
 
 
+def test_one_way_loss_towards_the_bridge_is_silence():
+    """Subplane 1's frames no longer reach the bridge (it still hears us): silent, both act."""
+    rig = _engaged()
+    b, (s1, s2) = rig.bridge, rig.sims
+    t_cut = rig.clock()
+    rig.transports[0].cut_from_sim = True
+    assert rig.run_until(lambda: b.link(1).fault is not None, 2.0)
+    last = max(t for (t, *_rest) in s1.sent if t <= t_cut)
+    assert b.link(1).fault.kind == 'silent'
+    _record('one_way_loss_to_bridge', b.link(1).fault.t - last)
+    assert rig.run_until(lambda: s2.custom_mode == px4_mode['AUTO.LAND'], 2.0)
+    # The bridge stopped streaming to subplane 1 too, so its own failsafe follows.
+    assert rig.run_until(lambda: s1.failovers, 3.0)
+
+
 def test_reboot_in_flight_reported_never_resumed_and_reengaged():
     rig = _engaged()
     b, (s1, s2) = rig.bridge, rig.sims

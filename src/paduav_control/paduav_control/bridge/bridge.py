@@ -188,30 +188,21 @@ class Bridge(BridgeServices):
             lk.events.append((fault.t, f'pair policy: commanded {lk.cfg.failsafe_mode}'))
 
     def spin_once(self, max_wait=0.02):
-        """Wait for input (at most until the next timer), ingest it, run the timers."""
-        now = self.clock()
-        due = min(link.tick(now) for link in self.links)
-        self._act_on_faults()
+        """Ingest what is pending and run the timers (:meth:`poll`), then wait for input.
+
+        Input is read before the timers run, so a loop that was stalled (a loaded machine)
+        ingests the frames queued meanwhile before it judges an autopilot silent.
+        """
+        due = self.poll(self.clock())
         wait = min(max(due - self.clock(), 0.0), max_wait)
-        fds = {}
-        for link in self.links:
-            fd = link.transport.fileno()
-            if fd is not None:
-                fds[fd] = link
-        if fds:
+        fds = [fd for fd in (lk.transport.fileno() for lk in self.links) if fd is not None]
+        if len(fds) == len(self.links):
             try:
-                ready, _, _ = select.select(list(fds), [], [], wait)
+                select.select(fds, [], [], wait)
             except (OSError, ValueError):
-                ready = []
+                pass
         else:
             time.sleep(min(wait, 0.005))
-            ready = []
-        polled = [fds[fd] for fd in ready] + [lk for lk in self.links if lk.transport.fileno()
-                                              is None]
-        for link in polled:
-            for data, addr in link.transport.read():
-                link.ingest(data, addr)
-        self._act_on_faults()
 
     def _run(self):
         while not self._stop.is_set():
