@@ -140,6 +140,9 @@ def test_our_own_disarm_is_no_fault():
     assert ok, msg
     rig.run(0.5)
     assert all(lk.fault is None for lk in rig.bridge.links)
+    rig.commanding = False           # the engagement ended with it: stale commands are no fault
+    rig.run(1.0)
+    assert all(lk.fault is None for lk in rig.bridge.links)
 
 
 @pytest.mark.parametrize('faulted', [1, 2])

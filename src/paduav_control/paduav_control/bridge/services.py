@@ -120,7 +120,7 @@ class BridgeServices:
         if not links:
             return 'nothing to undo'
         for lk in links:
-            lk.sup.expect(armed=False)
+            lk.sup.expect(armed=False, offboard=False)   # our disarm ends the engagement
         pends = self._arm_command(links, False)
         out = []
         for lk, pend in zip(links, pends):
