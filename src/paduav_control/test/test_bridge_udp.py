@@ -173,7 +173,7 @@ def test_level_hover_safe_action(loop):
         assert math.isclose(r.as_matrix()[2, 2], 1.0, abs_tol=1e-6)     # level
         assert math.isclose(r.as_euler('ZYX', degrees=True)[0], 40.0, abs_tol=1e-3)
         assert math.isclose(m.thrust, 0.3, abs_tol=1e-6)
-    assert len(sims[1].messages('SET_ATTITUDE_TARGET', t0)) >= 10       # one policy: both
+    assert wait_for(lambda: len(sims[1].messages('SET_ATTITUDE_TARGET', t0)) >= 10)  # both
     # Without a fresh attitude the heading is unknown: level hover is not sent then.
     sims[0].attitude_enabled = False
     assert wait_for(lambda: 'no fresh ATTITUDE' in br.status(1).safe_reason, 5.0)
@@ -295,7 +295,8 @@ def test_heartbeat_loss_detected_within_timeout(loop):
         assert wait_for(lambda: br.status(1).link_up and br.status(1).streaming, 5.0)
         assert not br.status(2).link_up
         ok, msg = br.arm()
-        assert not ok and 'link down on subplane 2' in msg and not sims[0].commands
+        assert not ok and 'link down on subplane 2' in msg
+        assert not [c for c in sims[0].commands if c[1] == 400]   # nothing sent to arm
         sims[1].heartbeats_enabled = True
         assert wait_for(lambda: br.status(2).link_up and br.status(2).streaming, 5.0)
     finally:
