@@ -10,14 +10,15 @@ runs in a helper thread while the caller keeps stepping (:meth:`Rig.call`).
 """
 
 from collections import deque
+import math
 import threading
 import time
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from paduav_control.bridge.bridge import Bridge
 from paduav_control.bridge.config import config_from_tree
+from paduav_control.bridge.heading import rz_quat
 from paduav_control.bridge.testing.harness import BASE_TREE, BODY_NORTH, deep_update, sim_defaults
 from paduav_control.bridge.testing.sim_autopilot import SimAutopilot
 from paduav_control.core.types import SubplaneCommand
@@ -74,7 +75,7 @@ class MemoryTransport:
 
 def hover_command(i, thrust=18.0, yaw_deg=0.0):
     """A plausible level command for subplane ``i`` (FLU/ENU)."""
-    q = Rotation.from_euler('z', yaw_deg, degrees=True).as_quat()
+    q = rz_quat(math.radians(yaw_deg))
     return SubplaneCommand(subplane=i, thrust=thrust, torque=np.zeros(3), q_d=q,
                            omega_d=np.array([0.0, 0.0, 0.1]))
 
