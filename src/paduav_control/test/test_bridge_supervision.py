@@ -122,6 +122,22 @@ def test_reboot_in_flight_reported_never_resumed_and_reengaged():
     assert b.link(1).fault is None and b.link(1).sup.engaged
 
 
+def test_ardupilot_reboot_streams_requested_again():
+    """ArduCopter comes back from a reboot without ATTITUDE_QUATERNION: asked for it again."""
+    rig = _engaged(MIXED)
+    b, (s1, s2) = rig.bridge, rig.sims
+    t_reboot = rig.clock()
+    s2.reboot(downtime_s=2.0)
+    assert rig.run_until(lambda: b.link(2).fault is not None, 2.0)
+    assert b.link(2).fault.kind == 'silent'
+    assert rig.run_until(lambda: s1.custom_mode == px4_mode['AUTO.LAND'], 2.0)
+    assert rig.run_until(lambda: b.link(2).sup.reboots == 1, 6.0)
+    # Off after the boot, on again because the bridge asked once the autopilot reappeared.
+    assert [c for c in s2.commands if c[0] > t_reboot + 2.0 and c[1] == 511 and c[2][0] == 31]
+    assert s2.intervals[31] == pytest.approx(1.0 / rig.cfg.attitude_rate_hz)
+    assert 'rebooted' in b.link(2).fault.text
+
+
 def test_unrequested_disarm_reported():
     rig = _engaged()
     b, s1 = rig.bridge, rig.sims[0]
