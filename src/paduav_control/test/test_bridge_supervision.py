@@ -195,6 +195,21 @@ def test_controller_stops_both_land_together():
     assert not s1.failovers and not s2.failovers   # the bridge acted before either firmware
 
 
+def test_stop_streaming_policy_firmware_failsafes_at_the_aligned_timeout():
+    """failsafe_policy stop_streaming: each firmware reacts itself, after the same 1 s."""
+    rig = _engaged(dict(MIXED, failsafe_policy='stop_streaming'))
+    s1, s2 = rig.sims
+    t_stop = rig.clock()
+    rig.commanding = False
+    assert rig.run_until(lambda: s1.failovers and s2.failovers, 3.0)
+    assert abs(s1.failovers[0] - s2.failovers[0]) < 0.05
+    assert 1.0 <= s1.failovers[0] - t_stop <= 1.0 + rig.cfg.command_timeout_s + 0.05
+    assert s1.custom_mode == px4_mode['AUTO.LOITER']          # PX4: COM_OBL_RC_ACT mode
+    flown = s2.flown_setpoint()                               # ArduCopter: level, climb 0
+    assert s2.custom_mode == 20 and flown.failsafe and flown.climb_rate == 0.0
+    assert np.allclose(np.abs(flown.q[1:3]), 0.0)
+
+
 def test_heading_offset_estimated_rotated_and_limited():
     rig = Rig()
     b, (s1, s2) = rig.bridge, rig.sims
