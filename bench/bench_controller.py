@@ -30,7 +30,9 @@ import numpy as np  # noqa: E402
 
 from paduav_control.core import reference as refgen  # noqa: E402
 from paduav_control.core.controller import PaduavController  # noqa: E402
+from paduav_control.core.errors import finite_floats  # noqa: E402
 from paduav_control.core.params import load_params  # noqa: E402
+from paduav_control.core.so3 import _quat_to_mat  # noqa: E402
 from paduav_sim import scenario  # noqa: E402
 from paduav_sim.world import SimWorld  # noqa: E402
 
@@ -77,43 +79,35 @@ def rotorpy_inputs(stream):
 
 
 class StagedChain:
-    """The chain of ``PaduavController.update`` called stage by stage, each stage timed."""
+    """The chain of ``PaduavController.update`` called stage by stage, each stage timed.
+
+    The stages are the modules' float forms that ``PaduavController.update`` chains; the input
+    conversion (``finite_floats``) is done before the first clock read.
+    """
 
     def __init__(self, ctrl):
         self.c = ctrl
-        from paduav_control.core.so3 import _quat_to_mat
-        self.quat_to_mat = _quat_to_mat
 
     def step(self, meas, ref, dt, clock, acc):
         c = self.c
-        p = tuple(float(x) for x in meas.p)
-        v = tuple(float(x) for x in meas.v)
-        q = tuple(float(x) for x in meas.q)
-        om = tuple(float(x) for x in meas.omega)
-        beta = (float(meas.beta[0]), float(meas.beta[1]))
-        bdot = (float(meas.beta_dot[0]), float(meas.beta_dot[1]))
-        pd = tuple(float(x) for x in ref.p)
-        vd = tuple(float(x) for x in ref.v)
-        ad = tuple(float(x) for x in ref.a)
+        p, v, q, om, beta, bdot = (finite_floats(f, getattr(meas, f), n) for f, n in (
+            ('p', 3), ('v', 3), ('q', 4), ('omega', 3), ('beta', 2), ('beta_dot', 2)))
+        pd, vd, ad = (finite_floats(f, getattr(ref, f), 3) for f in ('p', 'v', 'a'))
         theta, psi = float(ref.theta), float(ref.psi)
 
         t0 = clock()
-        F = c.position.update_tuple(p, v, pd, vd, ad)
+        F = c.position.force(p, v, pd, vd, ad)
         t1 = clock()
-        R0d, F0, amem = c.allocator.update_fast(F, theta, psi, c.alloc_memory, dt)
+        R0d, F0, amem = c.allocator.allocate(F, theta, psi, c.alloc_memory, dt)
         t2 = clock()
-        R = self.quat_to_mat(q)
-        tau, attmem = c.attitude.update_fast(R, om, R0d, amem.omega_d, amem.omega_dot_d,
-                                             c.att_memory)
+        tau, attmem = c.attitude.torque(_quat_to_mat(q), om, R0d, amem.omega_d,
+                                        amem.omega_dot_d, c.att_memory)
         t3 = clock()
-        tmem = c.thrust_memory
-        if tmem is None:
-            tmem = c.thrust.initial_memory(beta)
-        r, tmem = c.thrust.update_fast(F0[0], F0[2], tau[0], tau[1], tau[2], tmem, dt)
+        tmem = c.thrust_memory or c.thrust.initial_memory(beta)
+        split, tmem = c.thrust.allocate(F0[0], F0[2], tau, tmem, dt)
         t4 = clock()
-        ju = c.joint.update_one
-        ju(beta[0], bdot[0], r[2], r[4])
-        ju(beta[1], bdot[1], r[3], r[5])
+        for i in (0, 1):
+            c.joint.torque(beta[i], bdot[i], split.beta_d[i], split.beta_dot_d[i])
         t5 = clock()
         c.alloc_memory, c.att_memory, c.thrust_memory = amem, attmem, tmem
         acc[0].append(t1 - t0)

@@ -53,8 +53,9 @@ from typing import NamedTuple, Optional, Tuple
 
 import numpy as np
 
-from .errors import check_finite, InvalidInput
-from .so3 import _log, _mat_to_quat, _mm, _mtv, _ry, _rz
+from .errors import finite_float, finite_floats, InvalidInput
+from .filters import clip_norm, lowpass_derivative
+from .so3 import _exp, _log, _mat_to_quat, _mm, _mtm, _mtv, _ry, _rz, _sub
 from .types import AttitudeSetpoint
 
 
@@ -84,77 +85,50 @@ class AllocationMemory(NamedTuple):
     zero_force: bool = False
 
 
+def _next_z3(z3_prev, fx, fz, eps, max_step):
+    """z3 = (a, 0, c) of eqs. 13-18: the direction of the projection ``(f_x, 0, f_z)``.
+
+    Rate limited when ``max_step`` [rad] is given: z3 turns from ``z3_prev`` towards the
+    projection direction by at most ``max_step min(1, |p| / eps)``; a numerically zero
+    projection (``|p| <= 1e-12 eps``) holds ``z3_prev``. Returns ``((a, c), lag)``, ``lag``
+    [rad] the angle still separating z3 from the projection direction.
+    """
+    pn = math.hypot(fx, fz)
+    if not pn > 1e-12 * eps:
+        return z3_prev, 0.0
+    na, nc = fx / pn, fz / pn
+    if max_step is None:
+        return (na, nc), 0.0
+    a, c = z3_prev
+    ang = math.atan2(c * na - a * nc, a * na + c * nc)   # signed angle about e2
+    lim = max_step * min(1.0, pn / eps)
+    step = lim if ang > lim else (-lim if ang < -lim else ang)
+    if step == ang:
+        return (na, nc), ang - step
+    cs, sn = math.cos(step), math.sin(step)
+    a, c = cs * a + sn * c, cs * c - sn * a
+    n = math.hypot(a, c)
+    return (a / n, c / n), ang - step
+
+
 def _singularity_free(F, theta, psi, z3_prev, eps, max_step=None):
-    """Core of the singularity-free allocation on tuples; see the module docstring.
+    """Singularity-free allocation of ``F_nograv`` on floats (module docstring, steps 2-5).
 
     ``max_step`` [rad] bounds the rotation of z3 from ``z3_prev`` (None: z3 = projection
     direction). Returns (R0d flat, F0, z3 (a, c), phibar, lag, zero_force).
     """
-    # R_l = Rz(psi) Ry(theta) (so3._mm(_rz(psi), _ry(theta)) written out: the same floats,
-    # signed zeros included; the product's zero terms only turn a -0.0 into 0.0, hence 0.0 - s)
-    cz, sz = math.cos(psi), math.sin(psi)
-    cy, sy = math.cos(theta), math.sin(theta)
-    l0, l1, l2 = cz * cy, 0.0 - sz, cz * sy + 0.0
-    l3, l4, l5 = sz * cy + 0.0, cz, sz * sy + 0.0
-    l6, l8 = 0.0 - sy, cy
-    # f = R_l^T F (so3._mtv; R_l[2][1] = 0)
-    x, y, z = F
-    fx = l0 * x + l3 * y + l6 * z
-    fy = l1 * x + l4 * y + 0.0 * z
-    fz = l2 * x + l5 * y + l8 * z
-    pn = math.hypot(fx, fz)
-    a, c = z3_prev
-    lag = 0.0
-    if pn > 1e-12 * eps:    # below: numerically zero (denormals), hold the previous z3
-        na, nc = fx / pn, fz / pn
-        if max_step is None:
-            a, c = na, nc
-        else:
-            # signed angle from z3_prev to the projection direction, about e2
-            ang = math.atan2(c * na - a * nc, a * na + c * nc)
-            lim = pn / eps
-            lim = max_step * (lim if lim < 1.0 else 1.0)     # min(1.0, pn / eps)
-            if ang > lim:
-                step = lim
-            elif ang < -lim:
-                step = -lim
-            else:
-                step = ang
-            lag = ang - step
-            if step == ang:
-                a, c = na, nc
-            else:
-                cs, sn = math.cos(step), math.sin(step)
-                a, c = cs * a + sn * c, cs * c - sn * a
-                n = math.hypot(a, c)
-                a, c = a / n, c / n
-    wv = fx * a + fz * c            # f . z3
-    phibar = math.atan2(-fy, wv)
+    R_l = _mm(_rz(psi), _ry(theta))                   # eq. 6
+    fx, fy, fz = _mtv(R_l, F)                         # f = R_l^T F_nograv
+    z3, lag = _next_z3(z3_prev, fx, fz, eps, max_step)
+    a, c = z3
+    phibar = math.atan2(-fy, fx * a + fz * c)         # atan2(-f_y, f . z3)
     fn = math.sqrt(fx * fx + fy * fy + fz * fz)
     zero_force = fn < eps
     if zero_force:
         phibar *= fn / eps
-    # Q = exp(phibar hat(z1)), z1 = (c, 0, -a): so3._exp((qx, 0.0, qz)) written out
-    qx, qz = phibar * c, -phibar * a
-    t2 = qx * qx + qz * qz
-    if t2 < 1e-8:
-        sa = 1.0 - t2 / 6.0
-        sb = 0.5 - t2 / 24.0
-    else:
-        t = math.sqrt(t2)
-        sa = math.sin(t) / t
-        sb = (1.0 - math.cos(t)) / t2
-    xx, zz, xy, xz, yz = qx * qx, qz * qz, qx * 0.0, qx * qz, 0.0 * qz
-    q0, q1, q2 = 1.0 - sb * zz, sb * xy - sa * qz, sb * xz + 0.0
-    q3, q4, q5 = sb * xy + sa * qz, 1.0 - sb * (xx + zz), sb * yz - sa * qx
-    q6, q7, q8 = sb * xz, sb * yz + sa * qx, 1.0 - sb * xx
-    # R_0,d = R_l Q (so3._mm; R_l[2][1] = 0) and F0 = Q^T f (so3._mtv; its y entry dropped)
-    R0d = (l0 * q0 + l1 * q3 + l2 * q6, l0 * q1 + l1 * q4 + l2 * q7, l0 * q2 + l1 * q5 + l2 * q8,
-           l3 * q0 + l4 * q3 + l5 * q6, l3 * q1 + l4 * q4 + l5 * q7, l3 * q2 + l4 * q5 + l5 * q8,
-           l6 * q0 + 0.0 * q3 + l8 * q6, l6 * q1 + 0.0 * q4 + l8 * q7,
-           l6 * q2 + 0.0 * q5 + l8 * q8)
-    return (R0d, (q0 * fx + q3 * fy + q6 * fz, 0.0, q2 * fx + q5 * fy + q8 * fz), (a, c), phibar,
-            lag, zero_force)
+    Q = _exp((phibar * c, 0.0, -phibar * a))          # exp(phibar hat(z1)), z1 = (c, 0, -a)
+    F0 = _mtv(Q, (fx, fy, fz))                        # F0 = Q^T f, its y entry 0 (eq. 35)
+    return _mm(R_l, Q), (F0[0], 0.0, F0[2]), z3, phibar, lag, zero_force     # eq. 33
 
 
 def allocate_singularity_free(F_nograv, theta, psi, z3_prev=None, force_eps=0.1, dt=None,
@@ -175,8 +149,8 @@ def allocate_singularity_free(F_nograv, theta, psi, z3_prev=None, force_eps=0.1,
     dict with R_0d (3,3), R_l (3,3), F0 (3,) [N, body], z1 (3,), z3 (3,) [local frame],
     phibar [rad], z3_lag [rad], zero_force
     """
-    F = tuple(float(c) for c in F_nograv)
-    check_finite('F_nograv', F + (float(theta), float(psi)))
+    F = finite_floats('F_nograv', F_nograv, 3)
+    theta, psi = finite_float('theta', theta), finite_float('psi', psi)
     if z3_prev is None:
         zp = (0.0, 1.0)
     else:
@@ -185,8 +159,8 @@ def allocate_singularity_free(F_nograv, theta, psi, z3_prev=None, force_eps=0.1,
         zp = (zx / n, zz / n) if n > 0.0 else (0.0, 1.0)
     step = None if dt is None else float(z3_rate_max) * float(dt)
     R0d, F0, (a, c), phibar, lag, zero_force = _singularity_free(
-        F, float(theta), float(psi), zp, float(force_eps), step)
-    Rl = _mm(_rz(float(psi)), _ry(float(theta)))
+        F, theta, psi, zp, float(force_eps), step)
+    Rl = _mm(_rz(psi), _ry(theta))
     return {
         'R_0d': np.array(R0d).reshape(3, 3), 'R_l': np.array(Rl).reshape(3, 3),
         'F0': np.array(F0), 'z1': np.array([c, 0.0, -a]), 'z3': np.array([a, 0.0, c]),
@@ -232,61 +206,26 @@ class _AllocatorBase:
         """(R0d, F0, z3, phibar, roll, z3_lag, zero_force) of one allocation (subclasses)."""
         raise NotImplementedError
 
-    def update_fast(self, F_ext_d, theta, psi, memory, dt):
-        """Hot-path form: 3-tuple F_ext,d [N, world] -> (R_0d flat 9-tuple, F0 3-tuple, memory).
+    def allocate(self, F_ext_d, theta, psi, memory, dt):
+        """Allocation on floats: F_ext,d [N, world] -> (R_0,d flat 9-tuple, F0 3-tuple, memory).
 
-        No input checks (the caller checks); the setpoint's rates are in the new memory.
+        ``F_nograv = F_ext,d + m_L g e3``; the new memory holds the setpoint's feed-forward
+        ``omega_d``, ``omega_dot_d`` (filtered derivatives of ``R_0,d``, module docstring).
+        No input checks (:meth:`update` and ``PaduavController.update`` check).
         """
         F = (F_ext_d[0], F_ext_d[1], F_ext_d[2] + self.mass * self.gravity)
         R0d, F0, z3, phibar, roll, lag, zero_force = self._solve(F, theta, psi, memory, dt)
-        Rp = memory.R_prev
-        om, omd = memory.omega_d, memory.omega_dot_d
-        if Rp is not None and dt > 0.0:
-            # r = vee(log(R_prev^T R_0,d)): so3._log(so3._mtm(Rp, R0d)) written out, the
-            # axis-from-the-symmetric-part branch (angle near pi) left to _log
-            a0, a1, a2, a3, a4, a5, a6, a7, a8 = Rp
-            b0, b1, b2, b3, b4, b5, b6, b7, b8 = R0d
-            m1 = a0 * b1 + a3 * b4 + a6 * b7
-            m2 = a0 * b2 + a3 * b5 + a6 * b8
-            m3 = a1 * b0 + a4 * b3 + a7 * b6
-            m5 = a1 * b2 + a4 * b5 + a7 * b8
-            m6 = a2 * b0 + a5 * b3 + a8 * b6
-            m7 = a2 * b1 + a5 * b4 + a8 * b7
-            m0 = a0 * b0 + a3 * b3 + a6 * b6
-            m4 = a1 * b1 + a4 * b4 + a7 * b7
-            m8 = a2 * b2 + a5 * b5 + a8 * b8
-            wx = 0.5 * (m7 - m5)
-            wy = 0.5 * (m2 - m6)
-            wz = 0.5 * (m3 - m1)
-            cs = 0.5 * (m0 + m4 + m8 - 1.0)
-            if cs > -0.99:
-                sn = math.sqrt(wx * wx + wy * wy + wz * wz)
-                k = 1.0 + sn * sn / 6.0 if sn < 1e-6 else math.atan2(sn, cs) / sn
-                rx, ry, rz = k * wx, k * wy, k * wz
-            else:
-                rx, ry, rz = _log((m0, m1, m2, m3, m4, m5, m6, m7, m8))
-            o0, o1, o2 = om
-            al = dt / (self.omega_filter_tau + dt)
-            # filtered derivatives, each norm-clipped
-            n0 = o0 + al * (rx / dt - o0)
-            n1 = o1 + al * (ry / dt - o1)
-            n2 = o2 + al * (rz / dt - o2)
-            n = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-            if n > self.omega_d_max:
-                k = self.omega_d_max / n
-                n0, n1, n2 = n0 * k, n1 * k, n2 * k
-            d0, d1, d2 = omd
-            al = dt / (self.omega_dot_filter_tau + dt)
-            d0 = d0 + al * ((n0 - o0) / dt - d0)
-            d1 = d1 + al * ((n1 - o1) / dt - d1)
-            d2 = d2 + al * ((n2 - o2) / dt - d2)
-            n = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            if n > self.omega_dot_d_max:
-                k = self.omega_dot_d_max / n
-                d0, d1, d2 = d0 * k, d1 * k, d2 * k
-            om, omd = (n0, n1, n2), (d0, d1, d2)
-        # AllocationMemory(...) through _make: the same fields, half the cost
-        return R0d, F0, AllocationMemory._make((z3, R0d, om, omd, phibar, roll, lag, zero_force))
+        omega_d, omega_dot_d = memory.omega_d, memory.omega_dot_d
+        if memory.R_prev is not None and dt > 0.0:
+            turn = _log(_mtm(memory.R_prev, R0d))       # vee(log(R_prev^T R_0,d)) [rad]
+            w = clip_norm(lowpass_derivative(omega_d, turn, dt, self.omega_filter_tau),
+                          self.omega_d_max)
+            omega_dot_d = clip_norm(lowpass_derivative(omega_dot_d, _sub(w, omega_d), dt,
+                                                       self.omega_dot_filter_tau),
+                                    self.omega_dot_d_max)
+            omega_d = w
+        return R0d, F0, AllocationMemory(z3, R0d, omega_d, omega_dot_d, phibar, roll, lag,
+                                         zero_force)
 
     def update(self, F_ext_d, ref, memory, dt):
         """Allocate the desired force to (R_0,d, F0) and the attitude feed-forward.
@@ -308,14 +247,14 @@ class _AllocatorBase:
         InvalidInput
             On a NaN/Inf input.
         """
-        F = (float(F_ext_d[0]), float(F_ext_d[1]), float(F_ext_d[2]))
-        theta, psi, dt = float(ref.theta), float(ref.psi), float(dt)
-        check_finite('allocation inputs (F_ext_d, theta, psi, dt)', F + (theta, psi, dt))
+        F = finite_floats('F_ext_d', F_ext_d, 3)
+        theta, psi = finite_float('ref.theta', ref.theta), finite_float('ref.psi', ref.psi)
+        dt = finite_float('dt', dt)
         if memory is None:
             memory = self.initial_memory()
         elif not isinstance(memory, AllocationMemory):
             raise InvalidInput('allocation memory must be an AllocationMemory')
-        R0d, F0, mem = self.update_fast(F, theta, psi, memory, dt)
+        R0d, F0, mem = self.allocate(F, theta, psi, memory, dt)
         sp = AttitudeSetpoint(q_d=np.array(_mat_to_quat(R0d)), omega_d=np.array(mem.omega_d),
                               omega_dot_d=np.array(mem.omega_dot_d), force_body=np.array(F0),
                               t=float(ref.t))

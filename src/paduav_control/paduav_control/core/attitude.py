@@ -27,8 +27,8 @@ from typing import NamedTuple, Optional
 
 import numpy as np
 
-from .errors import check_finite, InvalidInput
-from .so3 import _log, _quat_to_mat
+from .errors import finite_floats, InvalidInput
+from .so3 import _cross, _log, _mtm, _mtv, _mv, _quat_to_mat, _sub
 
 _TWO_PI = 2.0 * math.pi
 
@@ -152,70 +152,31 @@ class HybridAttitudeController:
         """Memory before the first call (principal log on the first update)."""
         return AttitudeMemory()
 
-    def update_fast(self, R, omega, R_d, omega_d, omega_dot_d, memory):
-        """Hot-path form on tuples: R, R_d flat 9-tuples; returns (tau 3-tuple, memory)."""
-        # R_e = R_d^T R (so3._mtm), its principal log (so3._log: the branch near pi is left
-        # to _log) and hybrid_representative, written out (hot path; the same arithmetic)
-        a0, a1, a2, a3, a4, a5, a6, a7, a8 = R_d
-        b0, b1, b2, b3, b4, b5, b6, b7, b8 = R
-        e0 = a0 * b0 + a3 * b3 + a6 * b6
-        e1 = a0 * b1 + a3 * b4 + a6 * b7
-        e2 = a0 * b2 + a3 * b5 + a6 * b8
-        e3 = a1 * b0 + a4 * b3 + a7 * b6
-        e4 = a1 * b1 + a4 * b4 + a7 * b7
-        e5 = a1 * b2 + a4 * b5 + a7 * b8
-        e6 = a2 * b0 + a5 * b3 + a8 * b6
-        e7 = a2 * b1 + a5 * b4 + a8 * b7
-        e8 = a2 * b2 + a5 * b5 + a8 * b8
-        wx = 0.5 * (e7 - e5)
-        wy = 0.5 * (e2 - e6)
-        wz = 0.5 * (e3 - e1)
-        cs = 0.5 * (e0 + e4 + e8 - 1.0)
-        if cs > -0.99:
-            sn = math.sqrt(wx * wx + wy * wy + wz * wz)
-            k = 1.0 + sn * sn / 6.0 if sn < 1e-6 else math.atan2(sn, cs) / sn
-            x0, x1, x2 = k * wx, k * wy, k * wz
-        else:
-            x0, x1, x2 = _log((e0, e1, e2, e3, e4, e5, e6, e7, e8))
-        prev = memory.xi
-        n0 = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
-        jumped = False
-        if prev is None or n0 < 1e-9:
-            xi = (x0, x1, x2)
-        else:
-            k = 1.0 - _TWO_PI / n0
-            y0, y1, y2 = x0 * k, x1 * k, x2 * k
-            p0, p1, p2 = prev
-            d0 = (x0 - p0) ** 2 + (x1 - p1) ** 2 + (x2 - p2) ** 2
-            d1 = (y0 - p0) ** 2 + (y1 - p1) ** 2 + (y2 - p2) ** 2
-            if d1 < d0:
-                x0, x1, x2, y0, y1, y2, n0 = y0, y1, y2, x0, x1, x2, _TWO_PI - n0
-            if n0 > math.pi + self.delta:
-                xi, jumped = (y0, y1, y2), True
-            else:
-                xi = (x0, x1, x2)
-        # R_e^T omega_d and R_e^T omega_dot_d (so3._mtv)
-        x, y, z = omega_d
-        w0, w1, w2 = e0 * x + e3 * y + e6 * z, e1 * x + e4 * y + e7 * z, e2 * x + e5 * y + e8 * z
-        x, y, z = omega_dot_d
-        v0, v1, v2 = e0 * x + e3 * y + e6 * z, e1 * x + e4 * y + e7 * z, e2 * x + e5 * y + e8 * z
-        ox, oy, oz = omega
-        oe = (ox - w0, oy - w1, oz - w2)
+    def torque(self, R, omega, R_d, omega_d, omega_dot_d, memory):
+        """Body torque of eq. 55 on floats: R, R_d flat 9-tuples; returns (tau 3-tuple, memory).
+
+        ``tau_b,d = M_res a + omega x (M_res omega)`` with ``a = -k_xi xi_e - k_omega omega_e +
+        R_e^T omega_dot_d - omega x (R_e^T omega_d)`` (module docstring). No input checks
+        (:meth:`update` and ``PaduavController.update`` check).
+        """
+        R_e = _mtm(R_d, R)                                   # R_e = R_d^T R
+        xi, jumped = hybrid_representative(_log(R_e), memory.xi, self.delta)   # eqs. 27-28
+        w = _mtv(R_e, omega_d)                               # R_e^T omega_d
+        omega_e = _sub(omega, w)
         kx, kw = self.k_xi, self.k_omega
+        wdd = _mtv(R_e, omega_dot_d)                         # R_e^T omega_dot_d
+        c = _cross(omega, w)
         # a = -k_xi xi_e - k_omega omega_e + R_e^T omega_dot_d - omega x (R_e^T omega_d)
-        c0 = -kx * xi[0] - kw * oe[0] + v0 - (oy * w2 - oz * w1)
-        c1 = -kx * xi[1] - kw * oe[1] + v1 - (oz * w0 - ox * w2)
-        c2 = -kx * xi[2] - kw * oe[2] + v2 - (ox * w1 - oy * w0)
-        M0, M1, M2, M3, M4, M5, M6, M7, M8 = self.M
-        m0 = M0 * ox + M1 * oy + M2 * oz       # M_res omega
-        m1 = M3 * ox + M4 * oy + M5 * oz
-        m2 = M6 * ox + M7 * oy + M8 * oz
-        tau = (M0 * c0 + M1 * c1 + M2 * c2 + oy * m2 - oz * m1,
-               M3 * c0 + M4 * c1 + M5 * c2 + oz * m0 - ox * m2,
-               M6 * c0 + M7 * c1 + M8 * c2 + ox * m1 - oy * m0)
-        # AttitudeMemory(xi, jumps, jumped, omega_e); _make is the cheaper constructor
-        mem = AttitudeMemory._make((xi, memory.jumps + (1 if jumped else 0), jumped, oe))
-        return tau, mem
+        a = (-kx * xi[0] - kw * omega_e[0] + wdd[0] - c[0],
+             -kx * xi[1] - kw * omega_e[1] + wdd[1] - c[1],
+             -kx * xi[2] - kw * omega_e[2] + wdd[2] - c[2])
+        # tau_b,d = M_res a + omega x (M_res omega), each row summed left to right
+        Ma, Mw = _mv(self.M, a), _mv(self.M, omega)
+        ox, oy, oz = omega
+        tau = (Ma[0] + oy * Mw[2] - oz * Mw[1],
+               Ma[1] + oz * Mw[0] - ox * Mw[2],
+               Ma[2] + ox * Mw[1] - oy * Mw[0])
+        return tau, AttitudeMemory(xi, memory.jumps + jumped, jumped, omega_e)
 
     def update(self, q, omega, setpoint, memory):
         """Body torque tau_b,d (3,) [N m, body] (eq. 55) and the new hybrid memory.
@@ -232,15 +193,14 @@ class HybridAttitudeController:
         InvalidInput
             On a NaN/Inf input or a zero quaternion.
         """
-        q = tuple(float(c) for c in q)
-        qd = tuple(float(c) for c in setpoint.q_d)
-        om = tuple(float(c) for c in omega)
-        wd = tuple(float(c) for c in setpoint.omega_d)
-        wdd = tuple(float(c) for c in setpoint.omega_dot_d)
-        check_finite('attitude inputs', q + qd + om + wd + wdd)
+        q = finite_floats('q', q, 4)
+        qd = finite_floats('setpoint.q_d', setpoint.q_d, 4)
+        om = finite_floats('omega', omega, 3)
+        wd = finite_floats('setpoint.omega_d', setpoint.omega_d, 3)
+        wdd = finite_floats('setpoint.omega_dot_d', setpoint.omega_dot_d, 3)
         if sum(c * c for c in q) < 1e-12 or sum(c * c for c in qd) < 1e-12:
             raise InvalidInput('attitude quaternion has zero norm')
         if memory is None:
             memory = self.initial_memory()
-        tau, mem = self.update_fast(_quat_to_mat(q), om, _quat_to_mat(qd), wd, wdd, memory)
+        tau, mem = self.torque(_quat_to_mat(q), om, _quat_to_mat(qd), wd, wdd, memory)
         return np.array(tau), mem

@@ -4,10 +4,11 @@ position controller (eq. 55) -> position-control allocation (eqs. 31-35, singula
 baseline) -> hybrid attitude controller (eqs. 24-29, 55) -> thrust allocation (Algorithm 1,
 eqs. 56-63) -> joint trackers (eq. 64) -> per-subplane commands, clipped and reported.
 
-The ROS nodes call the modules separately; this class runs them on plain floats (the modules'
-``update_fast`` forms; the position controller, ``so3._quat_to_mat`` and the torque clipping
-written out in :meth:`PaduavController.update`, with the same arithmetic) so that one step fits
-the 50 us budget of issue 7.
+The ROS nodes call the modules' ``update`` methods (numpy in and out, each checking its
+inputs); this class checks the inputs once and chains the same modules' float forms
+(``PositionController.force``, ``allocate``, ``HybridAttitudeController.torque``,
+``ThrustAllocator.allocate``, ``JointTracker.torque``), which the ``update`` methods wrap, so
+that one step fits the 50 us budget of issue 7 with one implementation of each equation.
 
 NaN policy: a NaN/Inf anywhere in the state, the reference or dt raises
 :class:`~paduav_control.core.errors.InvalidInput` BEFORE any memory is touched (the caller can
@@ -19,16 +20,16 @@ returned. Saturation (thrust at T_max, torque at torque_max) is applied and repo
 
 from dataclasses import dataclass, field
 from functools import cached_property
-import math
 
 import numpy as np
 
 from .allocation import AllocationMemory, BaselineAllocator, FlatnessAllocator
 from .attitude import AttitudeMemory, HybridAttitudeController, residual_inertia
-from .errors import InvalidInput, NumericalError
+from .errors import all_finite, finite_float, floats, InvalidInput, NumericalError
+from .filters import clip_abs
 from .joint import JointTracker
 from .position import PositionController
-from .so3 import _mat_to_quat, _mm, _ry
+from .so3 import _mat_to_quat, _mm, _mtv, _quat_to_mat, _ry
 from .thrust_allocation import ThrustAllocation, ThrustAllocator
 from .types import AttitudeSetpoint, SubplaneCommand
 
@@ -93,100 +94,74 @@ class _StepOutput(ControlOutput):
     work as for :class:`ControlOutput`.
     """
 
-    def __init__(self, commands, attitude_jumps, thrust_saturated, torque_saturated, saturated,
-                 t, raw):
+    def __init__(self, commands, attitude_jumps, thrust_saturated, torque_saturated, t,
+                 R0d, alloc_memory, F0, t_ref, F, mg, tau, xi, split):
         # the dataclass __init__ is bypassed on purpose: it would build the diagnostics
         self.commands = commands
         self.attitude_jumps = attitude_jumps
         self.thrust_saturated = thrust_saturated
         self.torque_saturated = torque_saturated
-        self.saturated = saturated
+        self.saturated = thrust_saturated or torque_saturated
         self.valid = True
         self.t = t
-        self._raw = raw
+        self._step = (R0d, alloc_memory, F0, t_ref, F, mg, tau, xi, split)
 
     def logged(self):
-        """:meth:`ControlOutput.logged` from the step's raw values (no arrays built)."""
-        d = self.__dict__
-        raw = self._raw
-        q_d = d['setpoint'].q_d.tolist() if 'setpoint' in d else list(_mat_to_quat(raw[0]))
-        return q_d, list(raw[5]), list(raw[7])
+        """:meth:`ControlOutput.logged` from the step's values (no arrays built)."""
+        if 'setpoint' in self.__dict__:
+            q_d = self.setpoint.q_d.tolist()
+        else:
+            q_d = list(_mat_to_quat(self._step[0]))
+        return q_d, list(self._step[4]), list(self._step[6])
 
     @cached_property
     def setpoint(self):
-        R0d, wd, wdd, F0, t_ref = self._raw[:5]
-        return AttitudeSetpoint(q_d=np.array(_mat_to_quat(R0d)), omega_d=np.array(wd),
-                                omega_dot_d=np.array(wdd), force_body=np.array(F0), t=t_ref)
+        R0d, mem, F0, t_ref = self._step[:4]
+        return AttitudeSetpoint(q_d=np.array(_mat_to_quat(R0d)), omega_d=np.array(mem.omega_d),
+                                omega_dot_d=np.array(mem.omega_dot_d), force_body=np.array(F0),
+                                t=t_ref)
 
     @cached_property
     def force_world(self):
-        return np.array(self._raw[5])
+        return np.array(self._step[4])
 
     @cached_property
     def force_nograv(self):
-        F, mg = self._raw[5], self._raw[6]
+        F, mg = self._step[4], self._step[5]
         return np.array((F[0], F[1], F[2] + mg))
 
     @cached_property
     def tau_body(self):
-        return np.array(self._raw[7])
+        return np.array(self._step[6])
 
     @cached_property
     def xi_e(self):
-        return np.array(self._raw[8])
+        return np.array(self._step[7])
 
     @cached_property
     def allocation(self):
-        r = self._raw[9]
-        sat1, sat2 = r[10], r[11]
-        return ThrustAllocation(
-            thrust=np.array(r[0:2]), beta_d=np.array(r[2:4]), beta_dot_d=np.array(r[4:6]),
-            tau_x=np.array(r[6:8]), tau_z=np.array(r[8:10]), saturated=bool(sat1 or sat2),
-            saturated_each=(bool(sat1), bool(sat2)), thrust_unclipped=np.array(r[12:14]),
-            T_x=np.array(r[14:16]), T_z=np.array(r[16:18]))
-
-
-_F64 = np.dtype(np.float64)
-_ND = np.ndarray
-
-
-class _Floats:
-    """``float(x[i])`` on indexing: how :meth:`PaduavController.update` reads a field.
-
-    A 1-D float64 array (the normal case) is read by one ``tolist()`` instead, which gives
-    exactly ``float(x[i])``; anything else (a list, another dtype or shape) through this class,
-    element by element as ``float(x[i])``, so errors and values are those of the per-element
-    reads.
-    """
-
-    __slots__ = ('x',)
-
-    def __init__(self, x):
-        self.x = x
-
-    def __getitem__(self, i):
-        return float(self.x[i])
+        return ThrustAllocation.from_split(self._step[8])
 
 
 class _Command(SubplaneCommand):
     """The :class:`~paduav_control.core.types.SubplaneCommand` of one subplane in a step.
 
     Thrust, torque, joint references, flag and stamp are set in the step; the attitude
-    references ``q_d = R_0,d Ry(beta_d)`` and ``omega_d`` (in {S_i}), which only the
-    attitude-level autopilot interfaces read, are computed on first access (then cached),
-    with the same arithmetic as when they were built in the step.
+    references ``q_d = R_0,d Ry(beta_d)`` and ``omega_d = Ry(beta_d)^T omega_0,d + beta_dot_d
+    e2`` (in {S_i}), which only the attitude-level autopilot interfaces read, are computed on
+    first access (then cached).
     """
 
-    def __init__(self, i, T, b, bd, tx, ty, tz, sat, R0d, wd, stamp):
+    def __init__(self, i, thrust, torque, beta_d, beta_dot_d, saturated, R0d, omega_0d, stamp):
         # the dataclass __init__ is bypassed on purpose: it would build q_d and omega_d
         self.subplane = i
-        self.thrust = T
-        self.torque = np.array((tx, ty, tz))
-        self.beta_d = b
-        self.beta_dot_d = bd
-        self.saturated = bool(sat)
+        self.thrust = thrust
+        self.torque = np.array(torque)
+        self.beta_d = beta_d
+        self.beta_dot_d = beta_dot_d
+        self.saturated = saturated
         self.t = stamp
-        self._ref = (R0d, wd)
+        self._ref = (R0d, omega_0d)
 
     @cached_property
     def q_d(self):
@@ -194,11 +169,15 @@ class _Command(SubplaneCommand):
 
     @cached_property
     def omega_d(self):
-        wd = self._ref[1]
-        Ryb = _ry(self.beta_d)
-        c, s = Ryb[0], Ryb[2]
-        # subplane angular velocity in {S_i}: Ry(beta)^T omega_d + beta_dot e2
-        return np.array((c * wd[0] - s * wd[2], wd[1] + self.beta_dot_d, s * wd[0] + c * wd[2]))
+        w = _mtv(_ry(self.beta_d), self._ref[1])
+        return np.array((w[0], w[1] + self.beta_dot_d, w[2]))
+
+
+# the vector inputs of PaduavController.update: (name, 0 = state / 1 = ref, field, length)
+_VECTORS = (('state.p', 0, 'p', 3), ('state.v', 0, 'v', 3), ('state.q', 0, 'q', 4),
+            ('state.omega', 0, 'omega', 3), ('state.beta', 0, 'beta', 2),
+            ('state.beta_dot', 0, 'beta_dot', 2), ('ref.p', 1, 'p', 3), ('ref.v', 1, 'v', 3),
+            ('ref.a', 1, 'a', 3))
 
 
 class PaduavController:
@@ -265,127 +244,44 @@ class PaduavController:
         NumericalError
             A non-finite internal result (not expected).
         """
-        try:
-            # each field as Python floats (see _Floats)
-            x = state.p
-            sp_ = x.tolist() if type(x) is _ND and x.dtype is _F64 and x.ndim == 1 else _Floats(x)
-            x = state.v
-            sv = x.tolist() if type(x) is _ND and x.dtype is _F64 and x.ndim == 1 else _Floats(x)
-            x = state.q
-            sq = x.tolist() if type(x) is _ND and x.dtype is _F64 and x.ndim == 1 else _Floats(x)
-            x = state.omega
-            so = x.tolist() if type(x) is _ND and x.dtype is _F64 and x.ndim == 1 else _Floats(x)
-            x = state.beta
-            sb = x.tolist() if type(x) is _ND and x.dtype is _F64 and x.ndim == 1 else _Floats(x)
-            x = state.beta_dot
-            sbd = x.tolist() if type(x) is _ND and x.dtype is _F64 and x.ndim == 1 else _Floats(x)
-            x = ref.p
-            rp = x.tolist() if type(x) is _ND and x.dtype is _F64 and x.ndim == 1 else _Floats(x)
-            x = ref.v
-            rv = x.tolist() if type(x) is _ND and x.dtype is _F64 and x.ndim == 1 else _Floats(x)
-            x = ref.a
-            ra = x.tolist() if type(x) is _ND and x.dtype is _F64 and x.ndim == 1 else _Floats(x)
-            px, py, pz = sp_[0], sp_[1], sp_[2]
-            vx, vy, vz = sv[0], sv[1], sv[2]
-            qx, qy, qz, qw = sq[0], sq[1], sq[2], sq[3]
-            om = (so[0], so[1], so[2])
-            beta = (sb[0], sb[1])
-            bdot0, bdot1 = sbd[0], sbd[1]
-            pdx, pdy, pdz = rp[0], rp[1], rp[2]
-            vdx, vdy, vdz = rv[0], rv[1], rv[2]
-            adx, ady, adz = ra[0], ra[1], ra[2]
-            theta, psi, dt = float(ref.theta), float(ref.psi), float(dt)
-        except (TypeError, ValueError, IndexError) as exc:
-            raise InvalidInput(f'malformed state or reference: {exc}') from exc
-        total = (px + py + pz + vx + vy + vz + qx + qy + qz + qw + om[0] + om[1] + om[2]
-                 + beta[0] + beta[1] + bdot0 + bdot1 + pdx + pdy + pdz + vdx + vdy + vdz + adx
-                 + ady + adz + theta + psi + dt)
-        if total - total != 0.0:
-            self._raise_nonfinite(state, ref, dt)
-        if qx * qx + qy * qy + qz * qz + qw * qw < 1e-12:
+        objs = (state, ref)
+        vectors = [floats(name, getattr(objs[k], f), n) for name, k, f, n in _VECTORS]
+        theta, psi = finite_float('ref.theta', ref.theta), finite_float('ref.psi', ref.psi)
+        dt = finite_float('dt', dt)
+        if not all_finite([x for vals in vectors for x in vals]):
+            bad = [name for (name, _, _, _), vals in zip(_VECTORS, vectors)
+                   if not all_finite(vals)]
+            raise InvalidInput('non-finite input: ' + ', '.join(bad))
+        p, v, q, omega, beta, beta_dot, p_d, v_d, a_d = vectors
+        if q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3] < 1e-12:
             raise InvalidInput('state.q has zero norm')
 
-        # PositionController.update_tuple written out (eq. 55)
-        pos = self.position
-        m, kp, kv = pos.mass, pos.k_p, pos.k_v
-        F = (m * (adx - kp[0] * (px - pdx) - kv[0] * (vx - vdx)),
-             m * (ady - kp[1] * (py - pdy) - kv[1] * (vy - vdy)),
-             m * (adz - kp[2] * (pz - pdz) - kv[2] * (vz - vdz)))
-        R0d, F0, amem = self.allocator.update_fast(F, theta, psi, self.alloc_memory, dt)
-        # so3._quat_to_mat written out
-        n = qx * qx + qy * qy + qz * qz + qw * qw
-        s = 2.0 / n
-        xx, yy, zz = s * qx * qx, s * qy * qy, s * qz * qz
-        xy, xz, yz = s * qx * qy, s * qx * qz, s * qy * qz
-        wx, wy, wz = s * qw * qx, s * qw * qy, s * qw * qz
-        R = (1.0 - yy - zz, xy - wz, xz + wy,
-             xy + wz, 1.0 - xx - zz, yz - wx,
-             xz - wy, yz + wx, 1.0 - xx - yy)
-        tau, attmem = self.attitude.update_fast(R, om, R0d, amem.omega_d, amem.omega_dot_d,
-                                                self.att_memory)
-        tmem = self.thrust_memory
-        if tmem is None:
-            tmem = self.thrust.initial_memory(beta)
-        r, tmem = self.thrust.update_fast(F0[0], F0[2], tau[0], tau[1], tau[2], tmem, dt)
-        T1, T2, b1, b2, bd1, bd2, t1x, t2x, t1z, t2z, sat1, sat2 = r[:12]
-        ju = self.joint.update_one
-        t1y = ju(beta[0], bdot0, b1, bd1)
-        t2y = ju(beta[1], bdot1, b2, bd2)
-        # each torque clipped to +-torque_max (reported)
-        tmx, tmy, tmz = self.torque_max
+        F = self.position.force(p, v, p_d, v_d, a_d)                                # eq. 55
+        R0d, F0, amem = self.allocator.allocate(F, theta, psi, self.alloc_memory, dt)  # 31-35
+        tau, attmem = self.attitude.torque(_quat_to_mat(q), omega, R0d, amem.omega_d,
+                                           amem.omega_dot_d, self.att_memory)        # eq. 55
+        tmem = self.thrust_memory or self.thrust.initial_memory(beta)
+        split, tmem = self.thrust.allocate(F0[0], F0[2], tau, tmem, dt)          # Algorithm 1
+        torques = []
         torque_sat = False
-        if t1x > tmx:
-            t1x, torque_sat = tmx, True
-        elif t1x < -tmx:
-            t1x, torque_sat = -tmx, True
-        if t1y > tmy:
-            t1y, torque_sat = tmy, True
-        elif t1y < -tmy:
-            t1y, torque_sat = -tmy, True
-        if t1z > tmz:
-            t1z, torque_sat = tmz, True
-        elif t1z < -tmz:
-            t1z, torque_sat = -tmz, True
-        if t2x > tmx:
-            t2x, torque_sat = tmx, True
-        elif t2x < -tmx:
-            t2x, torque_sat = -tmx, True
-        if t2y > tmy:
-            t2y, torque_sat = tmy, True
-        elif t2y < -tmy:
-            t2y, torque_sat = -tmy, True
-        if t2z > tmz:
-            t2z, torque_sat = tmz, True
-        elif t2z < -tmz:
-            t2z, torque_sat = -tmz, True
-        thrust_sat = sat1 or sat2
-        wd = amem.omega_d
-        wdd = amem.omega_dot_d
-        chk = (T1 + T2 + b1 + b2 + bd1 + bd2 + t1x + t1y + t1z + t2x + t2y + t2z + sum(R0d)
-               + sum(wd) + sum(wdd) + sum(tau))
-        if chk - chk != 0.0:
+        for i in (0, 1):
+            tau_y = self.joint.torque(beta[i], beta_dot[i], split.beta_d[i],
+                                      split.beta_dot_d[i])                           # eq. 64
+            tau_i, clipped = clip_abs((split.tau_x[i], tau_y, split.tau_z[i]), self.torque_max)
+            torques.append(tau_i)
+            torque_sat = torque_sat or clipped
+        if not all_finite(split.thrust + split.beta_d + split.beta_dot_d + torques[0]
+                          + torques[1] + R0d + amem.omega_d + amem.omega_dot_d + tau):
             raise NumericalError('non-finite control output (internal error)')
 
         stamp = float(state.t)
-        cmds = (_Command(1, T1, b1, bd1, t1x, t1y, t1z, sat1, R0d, wd, stamp),
-                _Command(2, T2, b2, bd2, t2x, t2y, t2z, sat2, R0d, wd, stamp))
-        out = _StepOutput(
-            cmds, attmem.jumps, bool(thrust_sat), bool(torque_sat),
-            bool(thrust_sat or torque_sat), stamp,
-            (R0d, wd, wdd, F0, float(ref.t), F, self.mass * self.allocator.gravity, tau,
-             attmem.xi, r))
+        cmds = tuple([_Command(i + 1, split.thrust[i], torques[i], split.beta_d[i],
+                               split.beta_dot_d[i], split.saturated[i], R0d, amem.omega_d,
+                               stamp) for i in (0, 1)])
+        thrust_sat = split.saturated[0] or split.saturated[1]
+        out = _StepOutput(cmds, attmem.jumps, thrust_sat, torque_sat, stamp, R0d, amem, F0,
+                          float(ref.t), F, self.mass * self.allocator.gravity, tau, attmem.xi,
+                          split)
         # commit the memories only after a fully successful step
         self.alloc_memory, self.att_memory, self.thrust_memory = amem, attmem, tmem
         return out
-
-    @staticmethod
-    def _raise_nonfinite(state, ref, dt):
-        bad = []
-        for name, obj, attrs in (('state', state, ('p', 'v', 'q', 'omega', 'beta', 'beta_dot')),
-                                 ('ref', ref, ('p', 'v', 'a', 'theta', 'psi'))):
-            for a in attrs:
-                if not np.all(np.isfinite(np.asarray(getattr(obj, a), dtype=float))):
-                    bad.append(f'{name}.{a}')
-        if not math.isfinite(dt):
-            bad.append('dt')
-        raise InvalidInput('non-finite input: ' + ', '.join(bad or ['?']))

@@ -7,14 +7,12 @@ right error. ``e_beta_dot_i = beta_dot_i - beta_dot_i,d``. Positive ``tau_iy`` a
 ``beta_i`` (generalised force on beta_i, docs/conventions.md).
 """
 
-import math
-
 import numpy as np
 
-from .errors import check_finite
+from .errors import finite_float, finite_floats
+from .so3 import wrap_pi
 
-_PI = math.pi
-_TWO_PI = 2.0 * math.pi
+_NAMES = ('beta', 'beta_dot', 'beta_d', 'beta_dot_d')
 
 
 class JointTracker:
@@ -37,10 +35,13 @@ class JointTracker:
         self.k_p_beta = k_p_beta
         self.k_d_beta = k_d_beta
 
-    def update_one(self, beta, beta_dot, beta_d, beta_dot_d):
-        """Joint torque tau_iy [N m] of one joint (floats, no checks: hot path)."""
-        e = (beta - beta_d + _PI) % _TWO_PI - _PI
-        return -self.k_p_beta * e - self.k_d_beta * (beta_dot - beta_dot_d)
+    def torque(self, beta, beta_dot, beta_d, beta_dot_d):
+        """``tau_iy = -k_p,beta wrap(beta_i - beta_i,d) - k_d,beta (beta_dot_i - beta_dot_i,d)``.
+
+        Eq. 64 for one joint, on floats [rad, rad/s]; returns the joint torque [N m].
+        """
+        return (-self.k_p_beta * wrap_pi(beta - beta_d)
+                - self.k_d_beta * (beta_dot - beta_dot_d))
 
     def update(self, beta, beta_dot, beta_d, beta_dot_d):
         """Joint torque(s) tau_y [N m] (eq. 64).
@@ -53,10 +54,10 @@ class JointTracker:
             On a NaN/Inf input.
         """
         if np.ndim(beta) == 0:
-            vals = [float(beta), float(beta_dot), float(beta_d), float(beta_dot_d)]
-            check_finite('joint tracker inputs', vals)
-            return self.update_one(*vals)
-        b, bd = np.asarray(beta, float), np.asarray(beta_dot, float)
-        r, rd = np.asarray(beta_d, float), np.asarray(beta_dot_d, float)
-        check_finite('joint tracker inputs', np.concatenate([b, bd, r, rd]).tolist())
-        return np.array([self.update_one(*v) for v in zip(b, bd, r, rd)])
+            vals = [finite_float(name, x) for name, x in zip(_NAMES, (beta, beta_dot, beta_d,
+                                                                     beta_dot_d))]
+            return self.torque(*vals)
+        n = np.size(beta)
+        cols = [finite_floats(name, np.ravel(x), n)
+                for name, x in zip(_NAMES, (beta, beta_dot, beta_d, beta_dot_d))]
+        return np.array([self.torque(*v) for v in zip(*cols)])

@@ -11,7 +11,7 @@ extraction and are fixed here by requiring a stable error dynamics
 
 import numpy as np
 
-from .errors import check_finite
+from .errors import check_finite, finite_floats
 
 
 def _diag3(k, name):
@@ -51,11 +51,19 @@ class PositionController:
         self.k_p = _diag3(k_p, 'k_p')
         self.k_v = _diag3(k_v, 'k_v')
 
-    def update_tuple(self, p, v, p_d, v_d, a_d):
-        """Hot-path form on 3-sequences of floats; returns F_ext,d as a 3-tuple [N, world]."""
-        m = self.mass
-        kp = self.k_p
-        kv = self.k_v
+    def force(self, p, v, p_d, v_d, a_d):
+        """``F_ext,d = m_L (a_d - K_p (p - p_d) - K_v (v - v_d))`` (eq. 55) on floats.
+
+        Parameters
+        ----------
+        p, v : 3-sequences, position [m] and velocity [m/s] of the body centre [world]
+        p_d, v_d, a_d : 3-sequences, reference position, velocity, acceleration [world]
+
+        Returns
+        -------
+        3-tuple, desired net force [N, world, gravity not included]
+        """
+        m, kp, kv = self.mass, self.k_p, self.k_v
         return (m * (a_d[0] - kp[0] * (p[0] - p_d[0]) - kv[0] * (v[0] - v_d[0])),
                 m * (a_d[1] - kp[1] * (p[1] - p_d[1]) - kv[1] * (v[1] - v_d[1])),
                 m * (a_d[2] - kp[2] * (p[2] - p_d[2]) - kv[2] * (v[2] - v_d[2])))
@@ -73,10 +81,7 @@ class PositionController:
         InvalidInput
             On a NaN/Inf in the inputs.
         """
-        p = [float(c) for c in p]
-        v = [float(c) for c in v]
-        p_d = [float(c) for c in ref.p]
-        v_d = [float(c) for c in ref.v]
-        a_d = [float(c) for c in ref.a]
-        check_finite('position inputs', p + v + p_d + v_d + a_d)
-        return np.array(self.update_tuple(p, v, p_d, v_d, a_d))
+        return np.array(self.force(finite_floats('p', p, 3), finite_floats('v', v, 3),
+                                   finite_floats('ref.p', ref.p, 3),
+                                   finite_floats('ref.v', ref.v, 3),
+                                   finite_floats('ref.a', ref.a, 3)))

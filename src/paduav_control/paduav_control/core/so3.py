@@ -4,12 +4,12 @@ Two layers:
 
 * the public functions (``hat``, ``exp_so3``, ...) take and return ``numpy`` arrays;
 * the private ``_*`` helpers work on plain Python floats: 3-vectors are tuples, 3x3 matrices are
-  flat row-major 9-tuples ``(r00, r01, r02, r10, ..., r22)``. The controllers' hot path uses
-  them (the allocation and the attitude controller write the products and ``_log`` out in
-  line, with the same arithmetic: ``test/test_core_hotpath.py``), because for fixed-size 3x3
+  flat row-major 9-tuples ``(r00, r01, r02, r10, ..., r22)``. The control core's algorithms are
+  written with them (``R_e = _mtm(R_d, R)``, ``_log(R_e)``, ...), because for fixed-size 3x3
   math a numpy call costs about 1 us of overhead and a SciPy ``Rotation`` construction about
   10-20 us, which would not fit the 50 us control step (measured figures in
-  ``docs/conventions.md``). SciPy ``Rotation`` is used as the independent
+  ``docs/conventions.md``). Each public function is its helper plus the array conversion, so
+  there is one implementation of each formula. SciPy ``Rotation`` is used as the independent
   reference in the tests (quaternion and Euler conversions are cross-checked against it).
 
 Conventions (docs/conventions.md): ``R`` maps body to world; quaternions are (x, y, z, w),
@@ -39,6 +39,14 @@ def wrap_pi(a):
 
 def _cross(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+def _sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
 def _dot(a, b):

@@ -38,10 +38,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .errors import check_finite, InvalidInput
-
-_PI = math.pi
-_TWO_PI = 2.0 * math.pi
+from .errors import finite_float, finite_floats, InvalidInput
+from .filters import lowpass_derivative
+from .so3 import wrap_pi
 
 
 def _z2():
@@ -75,6 +74,41 @@ class ThrustAllocation:
     T_x: np.ndarray = _z2()
     T_z: np.ndarray = _z2()
 
+    @classmethod
+    def from_split(cls, split):
+        """The arrays of a :class:`ThrustSplit` (same values)."""
+        sat = (bool(split.saturated[0]), bool(split.saturated[1]))
+        return cls(thrust=np.array(split.thrust), beta_d=np.array(split.beta_d),
+                   beta_dot_d=np.array(split.beta_dot_d), tau_x=np.array(split.tau_x),
+                   tau_z=np.array(split.tau_z), saturated=sat[0] or sat[1], saturated_each=sat,
+                   thrust_unclipped=np.array(split.thrust_unclipped), T_x=np.array(split.T_x),
+                   T_z=np.array(split.T_z))
+
+
+class ThrustSplit(NamedTuple):
+    """Result of :meth:`ThrustAllocator.allocate` on floats: each field (subplane 1, 2).
+
+    Attributes
+    ----------
+    thrust : T_i within [0, T_max] [N]
+    beta_d : desired joint angles [rad], unwrapped
+    beta_dot_d : desired joint rates [rad/s] (filtered derivative)
+    tau_x, tau_z : subplane torques tau_ix, tau_iz [N m, subplane FLU]
+    saturated : bool, T_i clipped to T_max
+    thrust_unclipped : T_i before clipping [N]
+    T_x, T_z : components T_ix, T_iz [N, body] before clipping
+    """
+
+    thrust: tuple
+    beta_d: tuple
+    beta_dot_d: tuple
+    tau_x: tuple
+    tau_z: tuple
+    saturated: tuple
+    thrust_unclipped: tuple
+    T_x: tuple
+    T_z: tuple
+
 
 class ThrustMemory(NamedTuple):
     """Previous joint-angle commands of the allocation.
@@ -93,35 +127,38 @@ class ThrustMemory(NamedTuple):
     iterations: int = 0
 
 
+def _angle_errors(t, F, a, b, p1, p2):
+    """``beta_i(t) - beta_i,prev`` wrapped to [-pi, pi) for ``T_1x = t``, ``T_2x = F - t``.
+
+    ``beta_1 = atan2(t, T_1z)``, ``beta_2 = atan2(F - t, T_2z)`` (eq. 60); ``a, b = T_1z, T_2z``.
+    """
+    return wrap_pi(math.atan2(t, a) - p1), wrap_pi(math.atan2(F - t, b) - p2)
+
+
 def _cost(t, F, a, b, p1, p2, w):
-    """J(t) and the angle errors (wrapped to [-pi, pi))."""
-    e1 = (math.atan2(t, a) - p1 + _PI) % _TWO_PI - _PI
-    e2 = (math.atan2(F - t, b) - p2 + _PI) % _TWO_PI - _PI
+    """``J(t) = e_1^2 + e_2^2 + w (t - F/2)^2`` (eqs. 61-62 plus the regulariser), e_1, e_2."""
+    e1, e2 = _angle_errors(t, F, a, b, p1, p2)
     h = t - 0.5 * F
     return e1 * e1 + e2 * e2 + w * h * h, e1, e2
 
 
-def _grad(t, F, a, b, p1, p2, reg, half):
-    """J'(t)/2 and J''(t)/2 of the regular (smooth) case."""
+def _slope(t, e1, e2, F, a, b, reg):
+    """``J'(t)/2`` and ``J''(t)/2`` from the angle errors ``e1``, ``e2`` at t (smooth case).
+
+    ``d beta_1/dt = T_1z / (t^2 + T_1z^2)``, ``d beta_2/dt = -T_2z / ((F - t)^2 + T_2z^2)``.
+    """
     s = F - t
-    e1 = (math.atan2(t, a) - p1 + _PI) % _TWO_PI - _PI
-    e2 = (math.atan2(s, b) - p2 + _PI) % _TWO_PI - _PI
-    return _grad_e(t, s, e1, e2, a, b, reg, half)
-
-
-def _grad_e(t, s, e1, e2, a, b, reg, half):
-    """:func:`_grad` from the angle errors ``e1``, ``e2`` of ``_cost`` at t (s = F - t)."""
     r1 = t * t + a * a + 1e-18     # [N^2]; guards T_i = 0 exactly
     r2 = s * s + b * b + 1e-18
-    g = e1 * a / r1 - e2 * b / r2 + reg * (t - half)
+    g = e1 * a / r1 - e2 * b / r2 + reg * (t - 0.5 * F)
     h = a * (a - 2.0 * e1 * t) / (r1 * r1) + b * (b - 2.0 * e2 * s) / (r2 * r2) + reg
     return g, h
 
 
-def _newton_bracket(lo, hi, t, g, h, F, a, b, p1, p2, reg, half):
+def _newton_bracket(lo, hi, t, g, h, F, a, b, p1, p2, reg):
     """Safeguarded Newton on J' in [lo, hi]; keeps J'(lo) < 0 < J'(hi) (a local minimum).
 
-    ``g, h`` are :func:`_grad` at the start ``t`` (the caller has the angle errors there).
+    ``g, h`` are :func:`_slope` at the start ``t`` (the caller has the angle errors there).
     Returns (t, iterations), one iteration per evaluation of J' (the start's included).
     """
     it = 0
@@ -149,14 +186,8 @@ def _newton_bracket(lo, hi, t, g, h, F, a, b, p1, p2, reg, half):
             t = tn
             break
         t = tn
-        # _grad(t, ...) inlined (hot path)
-        s = F - t
-        e1 = (math.atan2(t, a) - p1 + _PI) % _TWO_PI - _PI
-        e2 = (math.atan2(s, b) - p2 + _PI) % _TWO_PI - _PI
-        r1 = t * t + a * a + 1e-18
-        r2 = s * s + b * b + 1e-18
-        g = e1 * a / r1 - e2 * b / r2 + reg * (t - half)
-        h = a * (a - 2.0 * e1 * t) / (r1 * r1) + b * (b - 2.0 * e2 * s) / (r2 * r2) + reg
+        e1, e2 = _angle_errors(t, F, a, b, p1, p2)
+        g, h = _slope(t, e1, e2, F, a, b, reg)
     return t, it
 
 
@@ -182,101 +213,77 @@ def min_dbeta_split(F, a, b, p1, p2, reg):
     return _min_dbeta(F, a, b, p1, p2, reg)[:2]
 
 
+def _first(x):
+    return x[0]
+
+
+def _term_minimiser(T_z, beta_prev):
+    """``T_z tan(beta_prev)``, the T_x at which the subplane keeps its previous angle, or None.
+
+    None when it does not exist (``T_z cos(beta_prev) <= 0``: the subplane would have to cross
+    +-pi/2) or when ``|T_z|`` is below 1e-9 N (beta barely depends on T_x there).
+    """
+    c, s = math.cos(beta_prev), math.sin(beta_prev)
+    return T_z * s / c if T_z * c > 0.0 and abs(T_z) > 1e-9 else None
+
+
 def _min_dbeta(F, a, b, p1, p2, reg):
     """:func:`min_dbeta_split` returning (t, iterations, e1, e2).
 
     ``e1``, ``e2`` are the angle errors of :func:`_cost` at t, so the caller's new
-    ``beta_i = beta_i,prev + e_i`` needs no further atan2. Every cost, derivative and angle
-    error is evaluated once per point: the candidates' and the result's costs inline, the
-    derivatives at the start of the search from the start's angle errors (the arithmetic of
-    ``_cost`` / ``_grad``, in the same order, so the same floats).
+    ``beta_i = beta_i,prev + e_i`` needs no further atan2.
     """
-    half = 0.5 * F
-    tiny = 1e-9   # [N]: below, beta_i barely depends on t (treated by the fallback)
-    atan2 = math.atan2
-    c1, c2 = math.cos(p1), math.sin(p1)
-    t1 = a * c2 / c1 if a * c1 > 0.0 and abs(a) > tiny else None
-    c1, c2 = math.cos(p2), math.sin(p2)
-    t2 = F - b * c2 / c1 if b * c1 > 0.0 and abs(b) > tiny else None
+    args = (F, a, b, p1, p2, reg)
+    t1 = _term_minimiser(a, p1)                 # T_1x at which beta_1 stays
+    k2 = _term_minimiser(b, p2)
+    t2 = None if k2 is None else F - k2         # T_1x at which beta_2 stays
     if t1 is not None and t2 is not None:
-        # sorted((t1, t2, half)) as a stable three-element sort
-        x0, x1, x2 = t1, t2, half
-        if x0 > x1:
-            x0, x1 = x1, x0
-        if x1 > x2:
-            x1, x2 = x2, x1
-            if x0 > x1:
-                x0, x1 = x1, x0
-        # _cost at the three candidates, inlined
-        u1 = (atan2(x0, a) - p1 + _PI) % _TWO_PI - _PI
-        u2 = (atan2(F - x0, b) - p2 + _PI) % _TWO_PI - _PI
-        w = x0 - half
-        j0 = u1 * u1 + u2 * u2 + reg * w * w
-        v1 = (atan2(x1, a) - p1 + _PI) % _TWO_PI - _PI
-        v2 = (atan2(F - x1, b) - p2 + _PI) % _TWO_PI - _PI
-        w = x1 - half
-        j1 = v1 * v1 + v2 * v2 + reg * w * w
-        e1 = (atan2(x2, a) - p1 + _PI) % _TWO_PI - _PI
-        e2 = (atan2(F - x2, b) - p2 + _PI) % _TWO_PI - _PI
-        w = x2 - half
-        j2 = e1 * e1 + e2 * e2 + reg * w * w
-        # the first of the smallest (js.index(min(js)))
-        if j0 <= j1 and j0 <= j2:
-            c, jc, e1, e2 = x0, j0, u1, u2
-        elif j1 <= j2:
-            c, jc, e1, e2 = x1, j1, v1, v2
-        else:
-            c, jc = x2, j2
-        g, h = _grad_e(c, F - c, e1, e2, a, b, reg, half)
-        if g > 0.0 and c > x0:
-            t, it = _newton_bracket(x0, c, c, g, h, F, a, b, p1, p2, reg, half)
-        elif g < 0.0 and c < x2:
-            t, it = _newton_bracket(c, x2, c, g, h, F, a, b, p1, p2, reg, half)
-        elif g == 0.0 and c > x0:     # possibly a stationary maximum: try downhill left
-            t, it = _newton_bracket(x0, c, c, g, h, F, a, b, p1, p2, reg, half)
-        elif g == 0.0 and c < x2:
-            t, it = _newton_bracket(c, x2, c, g, h, F, a, b, p1, p2, reg, half)
+        cands = sorted((t1, t2, 0.5 * F))
+        costs = [_cost(x, *args) + (x,) for x in cands]     # (J, e1, e2, t)
+        jc, e1, e2, c = min(costs, key=_first)              # the first of the smallest
+        g, h = _slope(c, e1, e2, F, a, b, reg)
+        lo, hi = cands[0], cands[2]
+        if g >= 0.0 and c > lo:                             # downhill to the left
+            t, it = _newton_bracket(lo, c, c, g, h, *args)
+        elif g <= 0.0 and c < hi:                          # downhill to the right
+            t, it = _newton_bracket(c, hi, c, g, h, *args)
         else:
             return c, 0, e1, e2
-        # _cost(t, ...) inlined
-        f1 = (atan2(t, a) - p1 + _PI) % _TWO_PI - _PI
-        f2 = (atan2(F - t, b) - p2 + _PI) % _TWO_PI - _PI
-        w = t - half
-        if f1 * f1 + f2 * f2 + reg * w * w > jc:
-            # J is not unimodal here: search each interval between the candidates as well
-            cands, js = (x0, x1, x2), (j0, j1, j2)
-            for i in (0, 1):
-                lo, hi = cands[i], cands[i + 1]
-                if hi - lo <= 1e-12 * (1.0 + abs(lo)):
-                    continue
-                x = lo if js[i] <= js[i + 1] else hi
-                g, h = _grad(x, F, a, b, p1, p2, reg, half)
-                x, n = _newton_bracket(lo, hi, x, g, h, F, a, b, p1, p2, reg, half)
-                it += n
-                jx, u1, u2 = _cost(x, F, a, b, p1, p2, reg)
-                if jx < jc:
-                    c, jc, e1, e2 = x, jx, u1, u2
-            return c, it, e1, e2
-        return t, it, f1, f2
+        jt, f1, f2 = _cost(t, *args)
+        if jt <= jc:
+            return t, it, f1, f2
+        # J is not unimodal here: search each interval between the candidates as well
+        for i in (0, 1):
+            lo, hi = cands[i], cands[i + 1]
+            if hi - lo <= 1e-12 * (1.0 + abs(lo)):
+                continue
+            x = lo if costs[i][0] <= costs[i + 1][0] else hi
+            g, h = _slope(x, *_angle_errors(x, F, a, b, p1, p2), F, a, b, reg)
+            x, n = _newton_bracket(lo, hi, x, g, h, *args)
+            it += n
+            jx, u1, u2 = _cost(x, *args)
+            if jx < jc:
+                c, jc, e1, e2 = x, jx, u1, u2
+        return c, it, e1, e2
     # a subplane cannot reach its previous angle (T_iz ~ 0 or beyond +-pi/2, e.g. the
     # vertical configuration): that term is monotone towards +-inf, the regulariser bounds
     # the minimiser to |t - c| <= sqrt(J(c) / reg); search downhill from the best candidate
-    c = half
-    jc, e1, e2 = _cost(half, F, a, b, p1, p2, reg)
+    c = 0.5 * F
+    jc, e1, e2 = _cost(c, *args)
     for x in (t1, t2):
         if x is not None:
-            jx, u1, u2 = _cost(x, F, a, b, p1, p2, reg)
+            jx, u1, u2 = _cost(x, *args)
             if jx < jc:
                 c, jc, e1, e2 = x, jx, u1, u2
     r = math.sqrt(jc / reg) + 1e-9
-    g, h = _grad_e(c, F - c, e1, e2, a, b, reg, half)
+    g, h = _slope(c, e1, e2, F, a, b, reg)
     if g > 0.0:
-        t, it = _newton_bracket(c - r, c, c, g, h, F, a, b, p1, p2, reg, half)
+        t, it = _newton_bracket(c - r, c, c, g, h, *args)
     elif g < 0.0:
-        t, it = _newton_bracket(c, c + r, c, g, h, F, a, b, p1, p2, reg, half)
+        t, it = _newton_bracket(c, c + r, c, g, h, *args)
     else:
         return c, 0, e1, e2
-    jt, f1, f2 = _cost(t, F, a, b, p1, p2, reg)
+    jt, f1, f2 = _cost(t, *args)
     if jt > jc:
         return c, it, e1, e2
     return t, it, f1, f2
@@ -313,50 +320,43 @@ class ThrustAllocator:
         """Memory before the first call; ``beta`` (2,) [rad] seeds the continuity (measured)."""
         return ThrustMemory(beta=(float(beta[0]), float(beta[1])))
 
-    def update_fast(self, fx, fz, tbx, tby, tbz, memory, dt):
-        """Hot-path form on floats; returns (tuple of results, memory).
+    def allocate(self, fx, fz, tau_b, memory, dt):
+        """Algorithm 1 on floats: (F_b,x, F_b,z) [N], tau_b 3-tuple [N m] -> (ThrustSplit, memory).
 
-        Result tuple: (T1, T2, beta1, beta2, bdot1, bdot2, tau1x, tau2x, tau1z, tau2z,
-        sat1, sat2, T1_unclipped, T2_unclipped, T1x, T2x, T1z, T2z).
+        No input checks (:meth:`update` and ``PaduavController.update`` check).
         """
+        tbx, tby, tbz = tau_b
         d = self.arm_length
-        a = (d * fz - tby) / (2.0 * d)
-        b = (d * fz + tby) / (2.0 * d)
+        a = (d * fz - tby) / (2.0 * d)                  # T_1z (eq. 58)
+        b = (d * fz + tby) / (2.0 * d)                  # T_2z
         p1, p2 = memory.beta
-        if self.method == 'equal_split':
+        if self.method == 'equal_split':                # eq. 59
             t, it = 0.5 * fx, 0
-            t1x, t2x = t, fx - t
-            e1 = (math.atan2(t1x, a) - p1 + _PI) % _TWO_PI - _PI
-            e2 = (math.atan2(t2x, b) - p2 + _PI) % _TWO_PI - _PI
-        else:
-            # e_i: the wrapped angle errors at t, as below for the equal split
+            e1, e2 = _angle_errors(t, fx, a, b, p1, p2)
+        else:                                           # eqs. 61-62
             t, it, e1, e2 = _min_dbeta(fx, a, b, p1, p2, self._reg)
-            t1x, t2x = t, fx - t
-        T1 = math.hypot(t1x, a)
-        T2 = math.hypot(t2x, b)
-        eps = self.thrust_eps
-        b1 = p1 + e1 if T1 > eps else p1
-        b2 = p2 + e2 if T2 > eps else p2
-        tmax = self.thrust_max
-        sat1, sat2 = T1 > tmax, T2 > tmax
-        T1c = tmax if sat1 else T1
-        T2c = tmax if sat2 else T2
+        T_x = (t, fx - t)
+        T_z = (a, b)
+        T = (math.hypot(T_x[0], a), math.hypot(T_x[1], b))     # eq. 57
+        eps, tmax = self.thrust_eps, self.thrust_max
+        beta = (p1 + e1 if T[0] > eps else p1, p2 + e2 if T[1] > eps else p2)
         if memory.initialized and dt > 0.0:
-            al = dt / (self.beta_dot_filter_tau + dt)
-            bd1 = memory.beta_dot[0] + al * ((b1 - p1) / dt - memory.beta_dot[0])
-            bd2 = memory.beta_dot[1] + al * ((b2 - p2) / dt - memory.beta_dot[1])
+            beta_dot = lowpass_derivative(memory.beta_dot, (beta[0] - p1, beta[1] - p2), dt,
+                                          self.beta_dot_filter_tau)
         elif memory.initialized:
-            bd1, bd2 = memory.beta_dot
+            beta_dot = memory.beta_dot
         else:
-            bd1 = bd2 = 0.0
-        c1, s1 = math.cos(b1), math.sin(b1)
-        c2, s2 = math.cos(b2), math.sin(b2)
-        res = (T1c, T2c, b1, b2, bd1, bd2,
-               0.5 * (c1 * tbx - s1 * tbz), 0.5 * (c2 * tbx - s2 * tbz),
-               0.5 * (s1 * tbx + c1 * tbz), 0.5 * (s2 * tbx + c2 * tbz),
-               sat1, sat2, T1, T2, t1x, t2x, a, b)
-        # _make: the fields in order, without the keyword-argument __new__ (hot path)
-        return res, ThrustMemory._make(((b1, b2), (bd1, bd2), True, it))
+            beta_dot = (0.0, 0.0)
+        # eq. 63: (tau_ix, tau_iz) = A^+ (tau_b,x, tau_b,z), A^+ = A^T / 2, at beta_d
+        c1, s1 = math.cos(beta[0]), math.sin(beta[0])
+        c2, s2 = math.cos(beta[1]), math.sin(beta[1])
+        tau_x = (0.5 * (c1 * tbx - s1 * tbz), 0.5 * (c2 * tbx - s2 * tbz))
+        tau_z = (0.5 * (s1 * tbx + c1 * tbz), 0.5 * (s2 * tbx + c2 * tbz))
+        # ThrustSplit(thrust, beta_d, beta_dot_d, tau_x, tau_z, saturated, thrust_unclipped,
+        # T_x, T_z)
+        split = ThrustSplit((min(T[0], tmax), min(T[1], tmax)), beta, beta_dot, tau_x, tau_z,
+                            (T[0] > tmax, T[1] > tmax), T, T_x, T_z)
+        return split, ThrustMemory(beta, beta_dot, True, it)
 
     def update(self, force_body, tau_b, memory, dt):
         """Allocate a body wrench (Algorithm 1).
@@ -378,17 +378,12 @@ class ThrustAllocator:
         InvalidInput
             On a NaN/Inf input.
         """
-        vals = [float(force_body[0]), float(force_body[2]), float(tau_b[0]), float(tau_b[1]),
-                float(tau_b[2]), float(dt)]
-        check_finite('thrust allocation inputs', vals)
+        fb = finite_floats('force_body', force_body, 3)
+        tb = finite_floats('tau_b', tau_b, 3)
+        dt = finite_float('dt', dt)
         if memory is None:
             memory = self.initial_memory()
         elif not isinstance(memory, ThrustMemory):
             raise InvalidInput('thrust allocation memory must be a ThrustMemory')
-        r, mem = self.update_fast(*vals[:5], memory, vals[5])
-        out = ThrustAllocation(
-            thrust=np.array(r[0:2]), beta_d=np.array(r[2:4]), beta_dot_d=np.array(r[4:6]),
-            tau_x=np.array(r[6:8]), tau_z=np.array(r[8:10]), saturated=bool(r[10] or r[11]),
-            saturated_each=(bool(r[10]), bool(r[11])), thrust_unclipped=np.array(r[12:14]),
-            T_x=np.array(r[14:16]), T_z=np.array(r[16:18]))
-        return out, mem
+        split, mem = self.allocate(fb[0], fb[2], tb, memory, dt)
+        return ThrustAllocation.from_split(split), mem
