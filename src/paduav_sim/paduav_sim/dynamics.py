@@ -48,18 +48,14 @@ import math
 
 import numpy as np
 
+from paduav_control.core.so3 import hat, Ry
+
 E2 = np.array([0.0, 1.0, 0.0])
 
 
-def hat(w):
-    """Skew matrix (3, 3) with ``hat(w) v = w x v``."""
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-
-
 def ry(beta):
-    """Rotation (3, 3) about +y by ``beta`` [rad]."""
-    c, s = math.cos(beta), math.sin(beta)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    """Rotation (3, 3) about +y by ``beta`` [rad] (``core.so3.Ry``)."""
+    return Ry(beta)
 
 
 def _diag3(x, name):

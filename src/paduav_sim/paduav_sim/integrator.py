@@ -14,52 +14,35 @@ The state is kept as flat lists of Python floats (the hot path avoids NumPy call
 ``zeta`` (8) ``(v_b, omega_b, beta_dot)`` [m/s, rad/s; body frame].
 """
 
-import math
-
-
-def _exp_entries(tx, ty, tz):
-    """The 9 entries (row-major) of Rodrigues' ``exp(hat(theta))`` (eq. 20)."""
-    t2 = tx * tx + ty * ty + tz * tz
-    if t2 < 1e-12:
-        a = 1.0 - t2 / 6.0
-        b = 0.5 - t2 / 24.0
-    else:
-        t = math.sqrt(t2)
-        a = math.sin(t) / t
-        b = (1.0 - math.cos(t)) / t2
-    return (1.0 - b * (ty * ty + tz * tz), -a * tz + b * tx * ty, a * ty + b * tx * tz,
-            a * tz + b * tx * ty, 1.0 - b * (tx * tx + tz * tz), -a * tx + b * ty * tz,
-            -a * ty + b * tx * tz, a * tx + b * ty * tz, 1.0 - b * (tx * tx + ty * ty))
+from paduav_control.core.so3 import _cross, _exp, _mm, _mv
 
 
 def expm_so3(tx, ty, tz):
-    """Rodrigues ``exp(hat(theta))`` (eq. 20) as 9 floats, row-major."""
-    return list(_exp_entries(tx, ty, tz))
+    """Rodrigues ``exp(hat(theta))`` (eq. 20) as 9 floats, row-major (``core.so3._exp``)."""
+    return list(_exp((tx, ty, tz)))
 
 
-def _dexpinv(tx, ty, tz, wx, wy, wz):
-    cx = ty * wz - tz * wy
-    cy = tz * wx - tx * wz
-    cz = tx * wy - ty * wx
-    ccx = ty * cz - tz * cy
-    ccy = tz * cx - tx * cz
-    ccz = tx * cy - ty * cx
-    return (wx + 0.5 * cx + ccx / 12.0, wy + 0.5 * cy + ccy / 12.0, wz + 0.5 * cz + ccz / 12.0)
+def _dexpinv(t, w):
+    """``dexp^-1(theta) w = w + theta x w / 2 + theta x (theta x w) / 12`` (order 4)."""
+    c = _cross(t, w)
+    cc = _cross(t, c)
+    return (w[0] + 0.5 * c[0] + cc[0] / 12.0, w[1] + 0.5 * c[1] + cc[1] / 12.0,
+            w[2] + 0.5 * c[2] + cc[2] / 12.0)
 
 
 def mul_exp(R, tx, ty, tz):
     """``R exp(hat(theta))`` as 9 floats, row-major (``R``: 9 floats, row-major)."""
-    e0, e1, e2, e3, e4, e5, e6, e7, e8 = _exp_entries(tx, ty, tz)
-    r0, r1, r2, r3, r4, r5, r6, r7, r8 = R
-    return [r0 * e0 + r1 * e3 + r2 * e6, r0 * e1 + r1 * e4 + r2 * e7, r0 * e2 + r1 * e5 + r2 * e8,
-            r3 * e0 + r4 * e3 + r5 * e6, r3 * e1 + r4 * e4 + r5 * e7, r3 * e2 + r4 * e5 + r5 * e8,
-            r6 * e0 + r7 * e3 + r8 * e6, r6 * e1 + r7 * e4 + r8 * e7, r6 * e2 + r7 * e5 + r8 * e8]
+    return list(_mm(R, _exp((tx, ty, tz))))
 
 
-def _rv(R, vx, vy, vz):
-    """``R v`` (3-tuple) for a row-major 3x3 matrix of 9 floats."""
-    return (R[0] * vx + R[1] * vy + R[2] * vz, R[3] * vx + R[4] * vy + R[5] * vz,
-            R[6] * vx + R[7] * vy + R[8] * vz)
+def _axpy(x, h, k):
+    """``x + h k`` element by element (lists of floats)."""
+    return [xi + h * ki for xi, ki in zip(x, k)]
+
+
+def _rk4_sum(k1, k2, k3, k4):
+    """``k1 + 2 k2 + 2 k3 + k4`` element by element, summed left to right."""
+    return [a + 2.0 * b + 2.0 * c + d for a, b, c, d in zip(k1, k2, k3, k4)]
 
 
 def rkmk4_step(accel, p, R, beta, zeta, u, h):
@@ -79,57 +62,36 @@ def rkmk4_step(accel, p, R, beta, zeta, u, h):
 
     Notes
     -----
-    Written out element by element (no per-element loops or comprehensions), each
-    expression in the order of the RK4 sums, so the result is bit-for-bit that of the
-    loop form.
+    The reference of the compiled kernel ``paduav_sim._physics`` (the same arithmetic in the
+    same order, checked bit for bit by ``test_physics_kernel.py``).
     """
-    z0, z1, z2_, z3_, z4_, z5, z6, z7 = zeta
-    b0, b1 = beta
     hh = 0.5 * h
-    # stage 1
+    # stage 1 (theta_1 = 0, its rate omega_n)
     a1 = accel(R, beta, zeta, u)
-    # stage 2 (th1 = omega_n)
-    t2x, t2y, t2z = hh * z3_, hh * z4_, hh * z5
-    R2 = mul_exp(R, t2x, t2y, t2z)
-    z2 = [z0 + hh * a1[0], z1 + hh * a1[1], z2_ + hh * a1[2], z3_ + hh * a1[3],
-          z4_ + hh * a1[4], z5 + hh * a1[5], z6 + hh * a1[6], z7 + hh * a1[7]]
-    a2 = accel(R2, [b0 + hh * z6, b1 + hh * z7], z2, u)
-    th2 = _dexpinv(t2x, t2y, t2z, z2[3], z2[4], z2[5])
+    # stage 2
+    t2 = [hh * w for w in zeta[3:6]]
+    R2 = mul_exp(R, *t2)
+    z2 = _axpy(zeta, hh, a1)
+    a2 = accel(R2, _axpy(beta, hh, zeta[6:8]), z2, u)
+    th2 = _dexpinv(t2, z2[3:6])
     # stage 3
-    t3x, t3y, t3z = hh * th2[0], hh * th2[1], hh * th2[2]
-    R3 = mul_exp(R, t3x, t3y, t3z)
-    z3 = [z0 + hh * a2[0], z1 + hh * a2[1], z2_ + hh * a2[2], z3_ + hh * a2[3],
-          z4_ + hh * a2[4], z5 + hh * a2[5], z6 + hh * a2[6], z7 + hh * a2[7]]
-    a3 = accel(R3, [b0 + hh * z2[6], b1 + hh * z2[7]], z3, u)
-    th3 = _dexpinv(t3x, t3y, t3z, z3[3], z3[4], z3[5])
+    t3 = [hh * w for w in th2]
+    R3 = mul_exp(R, *t3)
+    z3 = _axpy(zeta, hh, a2)
+    a3 = accel(R3, _axpy(beta, hh, z2[6:8]), z3, u)
+    th3 = _dexpinv(t3, z3[3:6])
     # stage 4
-    t4x, t4y, t4z = h * th3[0], h * th3[1], h * th3[2]
-    R4 = mul_exp(R, t4x, t4y, t4z)
-    z4 = [z0 + h * a3[0], z1 + h * a3[1], z2_ + h * a3[2], z3_ + h * a3[3],
-          z4_ + h * a3[4], z5 + h * a3[5], z6 + h * a3[6], z7 + h * a3[7]]
-    a4 = accel(R4, [b0 + h * z3[6], b1 + h * z3[7]], z4, u)
-    th4 = _dexpinv(t4x, t4y, t4z, z4[3], z4[4], z4[5])
+    t4 = [h * w for w in th3]
+    R4 = mul_exp(R, *t4)
+    z4 = _axpy(zeta, h, a3)
+    a4 = accel(R4, _axpy(beta, h, z3[6:8]), z4, u)
+    th4 = _dexpinv(t4, z4[3:6])
     h6 = h / 6.0
-    # position: p_dot = R_stage v_stage (world), weights 1, 2, 2, 1 (0.0 + first term: the
-    # loop form's accumulator start, kept for the sign of zero)
-    q1 = _rv(R, z0, z1, z2_)
-    q2 = _rv(R2, z2[0], z2[1], z2[2])
-    q3 = _rv(R3, z3[0], z3[1], z3[2])
-    q4 = _rv(R4, z4[0], z4[1], z4[2])
-    p_new = [p[0] + h6 * ((((0.0 + q1[0]) + 2.0 * q2[0]) + 2.0 * q3[0]) + q4[0]),
-             p[1] + h6 * ((((0.0 + q1[1]) + 2.0 * q2[1]) + 2.0 * q3[1]) + q4[1]),
-             p[2] + h6 * ((((0.0 + q1[2]) + 2.0 * q2[2]) + 2.0 * q3[2]) + q4[2])]
-    R_new = mul_exp(R, h6 * (z3_ + 2.0 * th2[0] + 2.0 * th3[0] + th4[0]),
-                     h6 * (z4_ + 2.0 * th2[1] + 2.0 * th3[1] + th4[1]),
-                     h6 * (z5 + 2.0 * th2[2] + 2.0 * th3[2] + th4[2]))
-    beta_new = [b0 + h6 * (z6 + 2.0 * z2[6] + 2.0 * z3[6] + z4[6]),
-                b1 + h6 * (z7 + 2.0 * z2[7] + 2.0 * z3[7] + z4[7])]
-    zeta_new = [z0 + h6 * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0]),
-                z1 + h6 * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1]),
-                z2_ + h6 * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2]),
-                z3_ + h6 * (a1[3] + 2.0 * a2[3] + 2.0 * a3[3] + a4[3]),
-                z4_ + h6 * (a1[4] + 2.0 * a2[4] + 2.0 * a3[4] + a4[4]),
-                z5 + h6 * (a1[5] + 2.0 * a2[5] + 2.0 * a3[5] + a4[5]),
-                z6 + h6 * (a1[6] + 2.0 * a2[6] + 2.0 * a3[6] + a4[6]),
-                z7 + h6 * (a1[7] + 2.0 * a2[7] + 2.0 * a3[7] + a4[7])]
+    # position: p_dot = R_stage v_stage (world); 0.0 + the first term: the loop form's
+    # accumulator start, kept for the sign of zero (as in the kernel)
+    q1 = [0.0 + x for x in _mv(R, zeta[0:3])]
+    p_new = _axpy(p, h6, _rk4_sum(q1, _mv(R2, z2[0:3]), _mv(R3, z3[0:3]), _mv(R4, z4[0:3])))
+    R_new = mul_exp(R, *[h6 * x for x in _rk4_sum(zeta[3:6], th2, th3, th4)])
+    beta_new = _axpy(beta, h6, _rk4_sum(zeta[6:8], z2[6:8], z3[6:8], z4[6:8]))
+    zeta_new = _axpy(zeta, h6, _rk4_sum(a1, a2, a3, a4))
     return p_new, R_new, beta_new, zeta_new

@@ -41,10 +41,6 @@ def _cross(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-def _add(a, b):
-    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
-
-
 def _sub(a, b):
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
@@ -104,20 +100,24 @@ def _rz(a):
 
 
 def _exp(xi):
-    """Rodrigues' formula (eq. 20) on a 3-tuple; series below |xi| = 1e-4."""
-    x, y, z = xi
-    t2 = x * x + y * y + z * z
-    if t2 < 1e-8:
+    """Rodrigues' formula (eq. 20) on a 3-tuple, as a flat 9-tuple; series below |xi| = 1e-6.
+
+    ``exp(hat(xi)) = I + a hat(xi) + b hat(xi)^2``, ``a = sin t / t``, ``b = (1 - cos t)/t^2``,
+    ``t = |xi|``. The simulator's integrator and its compiled kernel (``paduav_sim._physics``,
+    the same arithmetic in the same order) use it too.
+    """
+    tx, ty, tz = xi
+    t2 = tx * tx + ty * ty + tz * tz
+    if t2 < 1e-12:
         a = 1.0 - t2 / 6.0
         b = 0.5 - t2 / 24.0
     else:
         t = math.sqrt(t2)
         a = math.sin(t) / t
         b = (1.0 - math.cos(t)) / t2
-    xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
-    return (1.0 - b * (yy + zz), b * xy - a * z, b * xz + a * y,
-            b * xy + a * z, 1.0 - b * (xx + zz), b * yz - a * x,
-            b * xz - a * y, b * yz + a * x, 1.0 - b * (xx + yy))
+    return (1.0 - b * (ty * ty + tz * tz), -a * tz + b * tx * ty, a * ty + b * tx * tz,
+            a * tz + b * tx * ty, 1.0 - b * (tx * tx + tz * tz), -a * tx + b * ty * tz,
+            -a * ty + b * tx * tz, a * tx + b * ty * tz, 1.0 - b * (tx * tx + ty * ty))
 
 
 def _log(r):
