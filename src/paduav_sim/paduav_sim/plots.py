@@ -53,6 +53,33 @@ def _save(fig, out_dir, name, files):
     files.append(path)
 
 
+def _tracking(t, rows, title, figsize, out_dir, name, files, extra=None):
+    """One figure of stacked axes, each an actual signal and its desired one (dashed).
+
+    ``rows``: ``(actual, desired, label, desired label, y label)`` per axis; ``extra``: axis
+    index -> ``(signal, style, label)`` of one more line on that axis.
+    """
+    fig, axes = plt.subplots(len(rows), 1, figsize=figsize, sharex=True)
+    for i, (ax, (y, y_d, label, label_d, ylabel)) in enumerate(zip(axes, rows)):
+        ax.plot(t, y, label=label)
+        ax.plot(t, y_d, '--', label=label_d)
+        if extra and i in extra:
+            y_x, style, label_x = extra[i]
+            ax.plot(t, y_x, style, label=label_x)
+        ax.set_ylabel(ylabel)
+    _finish(fig, axes, title, out_dir, name, files)
+
+
+def _finish(fig, axes, title, out_dir, name, files):
+    """Legend and grid on every axis, the title on top, the time label below; save."""
+    for ax in axes:
+        ax.legend(loc='best')
+        ax.grid(True)
+    axes[0].set_title(title)
+    axes[-1].set_xlabel('t [s]')
+    _save(fig, out_dir, name, files)
+
+
 def plot_all(table, out_dir, title=''):
     """Write every figure into ``out_dir``; returns the list of PNG paths.
 
@@ -69,33 +96,19 @@ def plot_all(table, out_dir, title=''):
         return files
     tag = f' ({title})' if title else ''
 
-    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
-    for ax, c in zip(axes, 'xyz'):
-        ax.plot(t, table['p' + c], label=f'p_{c}')
-        ax.plot(t, table['p' + c + '_d'], '--', label=f'p_{c},d')
-        ax.set_ylabel(f'{c} [m]')
-        ax.legend(loc='best')
-        ax.grid(True)
-    axes[0].set_title('Position of the body centre (world ENU)' + tag)
-    axes[-1].set_xlabel('t [s]')
-    _save(fig, out_dir, 'position.png', files)
+    _tracking(t, [(table['p' + c], table['p' + c + '_d'], f'p_{c}', f'p_{c},d', f'{c} [m]')
+                  for c in 'xyz'], 'Position of the body centre (world ENU)' + tag,
+              (8, 7), out_dir, 'position.png', files)
 
     q = _quats(table)
     q_d = _quats(table, '_d')
     eul = euler_angles(q)
     eul_d = euler_angles(q_d)
-    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
-    for i, (ax, name) in enumerate(zip(axes, ('roll', 'pitch', 'yaw'))):
-        ax.plot(t, eul[:, i], label=name)
-        ax.plot(t, eul_d[:, i], '--', label=name + ' desired (allocation)')
-        if name == 'pitch' and 'theta_ref' in table:
-            ax.plot(t, table['theta_ref'], ':', label='pitch reference')
-        ax.set_ylabel(f'{name} [rad]')
-        ax.legend(loc='best')
-        ax.grid(True)
-    axes[0].set_title('Attitude, ZYX Euler angles' + tag)
-    axes[-1].set_xlabel('t [s]')
-    _save(fig, out_dir, 'attitude_euler.png', files)
+    extra = {1: (table['theta_ref'], ':', 'pitch reference')} if 'theta_ref' in table else {}
+    _tracking(t, [(eul[:, i], eul_d[:, i], name, name + ' desired (allocation)', f'{name} [rad]')
+                  for i, name in enumerate(('roll', 'pitch', 'yaw'))],
+              'Attitude, ZYX Euler angles' + tag, (8, 7), out_dir, 'attitude_euler.png', files,
+              extra)
 
     xi = attitude_error_vectors(q, q_d)
     fig, ax = plt.subplots(figsize=(8, 4))
@@ -103,22 +116,13 @@ def plot_all(table, out_dir, title=''):
         ax.plot(t, xi[:, i], label=f'xi_e,{c}')
     ax.plot(t, np.linalg.norm(xi, axis=1), 'k', lw=0.8, label='|xi_e|')
     ax.set_ylabel('[rad]')
-    ax.set_xlabel('t [s]')
-    ax.set_title('Attitude error xi_e = log(R_d^T R)' + tag)
-    ax.legend(loc='best')
-    ax.grid(True)
-    _save(fig, out_dir, 'attitude_error.png', files)
+    _finish(fig, [ax], 'Attitude error xi_e = log(R_d^T R)' + tag, out_dir,
+            'attitude_error.png', files)
 
-    fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
-    for i, (ax, c) in enumerate(zip(axes, 'xyzw')):
-        ax.plot(t, q[:, i], label=f'q_{c}')
-        ax.plot(t, q_d[:, i], '--', label=f'q_{c},d')
-        ax.set_ylabel(f'q_{c}')
-        ax.legend(loc='best')
-        ax.grid(True)
-    axes[0].set_title('Attitude quaternion (x, y, z, w), body to world' + tag)
-    axes[-1].set_xlabel('t [s]')
-    _save(fig, out_dir, 'attitude_quaternion.png', files)
+    _tracking(t, [(q[:, i], q_d[:, i], f'q_{c}', f'q_{c},d', f'q_{c}')
+                  for i, c in enumerate('xyzw')],
+              'Attitude quaternion (x, y, z, w), body to world' + tag, (8, 8), out_dir,
+              'attitude_quaternion.png', files)
 
     fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
     axes[0].plot(t, table['T1'], label='T_1')
@@ -128,12 +132,8 @@ def plot_all(table, out_dir, title=''):
         for c in 'xyz':
             ax.plot(t, table[f'tau{k}_{c}'], label=f'tau_{k}{c}')
         ax.set_ylabel(f'torque {k} [N m]')
-    for ax in axes:
-        ax.legend(loc='best')
-        ax.grid(True)
-    axes[0].set_title('Control inputs of each quadrotor (subplane frames)' + tag)
-    axes[-1].set_xlabel('t [s]')
-    _save(fig, out_dir, 'inputs.png', files)
+    _finish(fig, axes, 'Control inputs of each quadrotor (subplane frames)' + tag, out_dir,
+            'inputs.png', files)
 
     for name, key, unit, what in (
             ('equivalent_force.png', 'F', 'N', 'Equivalent desired force (world)'),
@@ -144,11 +144,7 @@ def plot_all(table, out_dir, title=''):
         for c in 'xyz':
             ax.plot(t, table[f'{key}_{c}'], label=f'{key}_{c}')
         ax.set_ylabel(f'[{unit}]')
-        ax.set_xlabel('t [s]')
-        ax.set_title(what + tag)
-        ax.legend(loc='best')
-        ax.grid(True)
-        _save(fig, out_dir, name, files)
+        _finish(fig, [ax], what + tag, out_dir, name, files)
 
     fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
     for k, ax in ((1, axes[0]), (2, axes[1])):
@@ -158,12 +154,7 @@ def plot_all(table, out_dir, title=''):
     for k in (1, 2):
         axes[2].plot(t, table[f'beta{k}'] - table[f'beta{k}_d'], label=f'beta_{k} - beta_{k},d')
     axes[2].set_ylabel('error [rad]')
-    for ax in axes:
-        ax.legend(loc='best')
-        ax.grid(True)
-    axes[0].set_title('Joint angles' + tag)
-    axes[-1].set_xlabel('t [s]')
-    _save(fig, out_dir, 'joints.png', files)
+    _finish(fig, axes, 'Joint angles' + tag, out_dir, 'joints.png', files)
 
     fig = plt.figure(figsize=(7, 6))
     ax = fig.add_subplot(projection='3d')
