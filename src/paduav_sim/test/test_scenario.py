@@ -170,3 +170,25 @@ def test_bad_configuration_is_one_clear_error(tmp_path, capsys):
         err = capsys.readouterr().err
         assert err.startswith('scenario: error:') and reason in err, (argv, err)
         assert not out.exists()
+
+
+def test_case1_matches_the_reference_run(params):
+    """The first 5.5 s of case 1 (noise, delays, disturbance, seed 0) equal a committed run.
+
+    ``reference_case1.json`` holds every 100th row of ``trajectory.csv`` from the tree before
+    the control core was rewritten without its written-out copies (issue 12). Every logged
+    value must agree within 1e-9 of its column's largest magnitude in the reference rows (the
+    rewrite is bit for bit except one last-bit rounding of Rodrigues' formula in the
+    allocation; a libm differing in the last bit stays far inside the tolerance as well).
+    """
+    path = os.path.join(os.path.dirname(__file__), 'reference_case1.json')
+    with open(path, encoding='utf-8') as stream:
+        ref = json.load(stream)
+    _, table = _run(params, 'case1', duration=5.505)
+    want = np.array(ref['rows'])
+    got = np.array([[table[c][int(round(r[0] / 0.005))] for c in ref['columns']]
+                    for r in ref['rows']])
+    scale = np.maximum(np.max(np.abs(want), axis=0), 1e-300)
+    worst = np.max(np.abs(got - want) / scale, axis=0)
+    bad = {c: float(w) for c, w in zip(ref['columns'], worst) if not w <= 1e-9}
+    assert not bad, bad
