@@ -248,7 +248,7 @@ class PaduavController:
         vectors = [floats(name, getattr(objs[k], f), n) for name, k, f, n in _VECTORS]
         theta, psi = finite_float('ref.theta', ref.theta), finite_float('ref.psi', ref.psi)
         dt = finite_float('dt', dt)
-        if not all_finite([x for vals in vectors for x in vals]):
+        if not all_finite([sum(vals) for vals in vectors]):
             bad = [name for (name, _, _, _), vals in zip(_VECTORS, vectors)
                    if not all_finite(vals)]
             raise InvalidInput('non-finite input: ' + ', '.join(bad))

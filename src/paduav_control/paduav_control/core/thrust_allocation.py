@@ -127,17 +127,15 @@ class ThrustMemory(NamedTuple):
     iterations: int = 0
 
 
-def _angle_errors(t, F, a, b, p1, p2):
-    """``beta_i(t) - beta_i,prev`` wrapped to [-pi, pi) for ``T_1x = t``, ``T_2x = F - t``.
-
-    ``beta_1 = atan2(t, T_1z)``, ``beta_2 = atan2(F - t, T_2z)`` (eq. 60); ``a, b = T_1z, T_2z``.
-    """
-    return wrap_pi(math.atan2(t, a) - p1), wrap_pi(math.atan2(F - t, b) - p2)
-
-
 def _cost(t, F, a, b, p1, p2, w):
-    """``J(t) = e_1^2 + e_2^2 + w (t - F/2)^2`` (eqs. 61-62 plus the regulariser), e_1, e_2."""
-    e1, e2 = _angle_errors(t, F, a, b, p1, p2)
+    """``J(t) = e_1^2 + e_2^2 + w (t - F/2)^2`` (eqs. 61-62 plus the regulariser), e_1, e_2.
+
+    For ``T_1x = t``, ``T_2x = F - t`` (``a, b = T_1z, T_2z``): ``e_i = beta_i(t) -
+    beta_i,prev`` wrapped to [-pi, pi), ``beta_1 = atan2(t, T_1z)``, ``beta_2 = atan2(F - t,
+    T_2z)`` (eq. 60).
+    """
+    e1 = wrap_pi(math.atan2(t, a) - p1)
+    e2 = wrap_pi(math.atan2(F - t, b) - p2)
     h = t - 0.5 * F
     return e1 * e1 + e2 * e2 + w * h * h, e1, e2
 
@@ -186,7 +184,7 @@ def _newton_bracket(lo, hi, t, g, h, F, a, b, p1, p2, reg):
             t = tn
             break
         t = tn
-        e1, e2 = _angle_errors(t, F, a, b, p1, p2)
+        _, e1, e2 = _cost(t, F, a, b, p1, p2, reg)
         g, h = _slope(t, e1, e2, F, a, b, reg)
     return t, it
 
@@ -258,7 +256,8 @@ def _min_dbeta(F, a, b, p1, p2, reg):
             if hi - lo <= 1e-12 * (1.0 + abs(lo)):
                 continue
             x = lo if costs[i][0] <= costs[i + 1][0] else hi
-            g, h = _slope(x, *_angle_errors(x, F, a, b, p1, p2), F, a, b, reg)
+            _, u1, u2 = _cost(x, *args)
+            g, h = _slope(x, u1, u2, F, a, b, reg)
             x, n = _newton_bracket(lo, hi, x, g, h, *args)
             it += n
             jx, u1, u2 = _cost(x, *args)
@@ -332,7 +331,7 @@ class ThrustAllocator:
         p1, p2 = memory.beta
         if self.method == 'equal_split':                # eq. 59
             t, it = 0.5 * fx, 0
-            e1, e2 = _angle_errors(t, fx, a, b, p1, p2)
+            _, e1, e2 = _cost(t, fx, a, b, p1, p2, self._reg)
         else:                                           # eqs. 61-62
             t, it, e1, e2 = _min_dbeta(fx, a, b, p1, p2, self._reg)
         T_x = (t, fx - t)
