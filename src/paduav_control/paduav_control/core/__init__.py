@@ -18,7 +18,8 @@ Public API (other packages code against these names; optional keyword arguments 
 ``allocation``
     FlatnessAllocator(mass, gravity, force_eps=0.1, omega_filter_tau=0.02,
     omega_dot_filter_tau=0.02, omega_d_max=20.0, omega_dot_d_max=200.0, z3_rate_max=20.0) and
-    BaselineAllocator (same signature); .initial_memory() -> AllocationMemory;
+    BaselineAllocator (same signature); .set_params(**same names) (validated setter);
+    .initial_memory() -> AllocationMemory;
     .update(F_ext_d, ref, memory, dt) -> (AttitudeSetpoint, AllocationMemory);
     .allocate(F_ext_d 3-tuple, theta, psi, memory, dt) -> (R_0d flat 9-tuple, F0 3-tuple,
     AllocationMemory) (the same on floats, no checks; rates in memory.omega_d / omega_dot_d).
@@ -33,7 +34,8 @@ Public API (other packages code against these names; optional keyword arguments 
     residual_inertia(vehicle: VehicleParams) -> (3,3) M_res.
 ``thrust_allocation``
     ThrustAllocator(arm_length, thrust_max, method='min_dbeta'|'equal_split',
-    beta_dot_filter_tau=0.02, thrust_eps=1e-6, reg_weight=1e-2);
+    beta_dot_filter_tau=0.02, thrust_eps=1e-6, reg_weight=1e-2); .set_limits(thrust_max=None,
+    beta_dot_filter_tau=None, thrust_eps=None, reg_weight=None);
     .initial_memory(beta=(0, 0)) -> ThrustMemory;
     .update(force_body (3,), tau_b (3,), memory, dt) -> (ThrustAllocation, ThrustMemory);
     ThrustAllocation fields: thrust, beta_d, beta_dot_d, tau_x, tau_z (2,), saturated,

@@ -177,6 +177,10 @@ def _baseline(F, theta, psi):
     return R0d, (fx, 0.0, c * fz - s * fy), phi
 
 
+_ALLOCATOR_PARAMS = ('force_eps', 'omega_filter_tau', 'omega_dot_filter_tau', 'omega_d_max',
+                     'omega_dot_d_max', 'z3_rate_max')
+
+
 class _AllocatorBase:
     """Shared interface: gravity compensation, filtered SO(3) derivative, numpy wrapping."""
 
@@ -184,19 +188,35 @@ class _AllocatorBase:
                  omega_dot_filter_tau=0.02, omega_d_max=20.0, omega_dot_d_max=200.0,
                  z3_rate_max=20.0):
         self.mass = float(mass)
-        self.z3_rate_max = float(z3_rate_max)
         self.gravity = float(gravity)
-        self.force_eps = float(force_eps)
-        self.omega_filter_tau = float(omega_filter_tau)
-        self.omega_dot_filter_tau = float(omega_dot_filter_tau)
-        self.omega_d_max = float(omega_d_max)
-        self.omega_dot_d_max = float(omega_dot_d_max)
-        for name in ('mass', 'gravity', 'force_eps', 'omega_d_max', 'omega_dot_d_max',
-                     'z3_rate_max'):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f'{name} must be > 0')
-        if not (self.omega_filter_tau >= 0.0 and self.omega_dot_filter_tau >= 0.0):
-            raise ValueError('filter time constants must be >= 0')
+        if not (self.mass > 0.0 and self.gravity > 0.0):
+            raise ValueError('mass and gravity must be > 0')
+        self.force_eps = self.omega_filter_tau = self.omega_dot_filter_tau = None
+        self.omega_d_max = self.omega_dot_d_max = self.z3_rate_max = None
+        self.set_params(force_eps=force_eps, omega_filter_tau=omega_filter_tau,
+                        omega_dot_filter_tau=omega_dot_filter_tau, omega_d_max=omega_d_max,
+                        omega_dot_d_max=omega_dot_d_max, z3_rate_max=z3_rate_max)
+
+    def set_params(self, **params):
+        """Set any of the thresholds, limits and filter time constants (constructor names).
+
+        ``force_eps`` [N], ``omega_d_max`` [rad/s], ``omega_dot_d_max`` [rad/s^2],
+        ``z3_rate_max`` [rad/s] must be > 0; ``omega_filter_tau``, ``omega_dot_filter_tau``
+        [s] >= 0. An unknown name or an out-of-range value raises ValueError and changes
+        nothing.
+        """
+        new = {}
+        for name, value in params.items():
+            if name not in _ALLOCATOR_PARAMS:
+                raise ValueError(f'unknown allocation parameter {name!r}')
+            value = float(value)
+            low_ok = value >= 0.0 if name.endswith('_tau') else value > 0.0
+            if not (low_ok and value < float('inf')):
+                raise ValueError(f'{name} must be {">= 0" if name.endswith("_tau") else "> 0"}'
+                                 f' and finite, got {value!r}')
+            new[name] = value
+        for name, value in new.items():
+            setattr(self, name, value)
 
     def initial_memory(self):
         """Memory before the first call: z3 = e3, no previous R_0,d, zero feed-forward."""

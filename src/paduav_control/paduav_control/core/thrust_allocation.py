@@ -306,14 +306,36 @@ class ThrustAllocator:
         if method not in ('min_dbeta', 'equal_split'):
             raise ValueError(f"method must be 'min_dbeta' or 'equal_split', got {method!r}")
         self.arm_length = float(arm_length)
-        self.thrust_max = float(thrust_max)
-        if not (self.arm_length > 0.0 and self.thrust_max > 0.0):
-            raise ValueError('arm_length and thrust_max must be > 0')
+        if not self.arm_length > 0.0:
+            raise ValueError('arm_length must be > 0')
         self.method = method
-        self.beta_dot_filter_tau = float(beta_dot_filter_tau)
-        self.thrust_eps = float(thrust_eps)
-        self.reg_weight = float(reg_weight)
-        self._reg = self.reg_weight / (self.thrust_max * self.thrust_max)
+        self.thrust_max = self.beta_dot_filter_tau = self.thrust_eps = self.reg_weight = None
+        self.set_limits(thrust_max, beta_dot_filter_tau, thrust_eps, reg_weight)
+
+    def set_limits(self, thrust_max=None, beta_dot_filter_tau=None, thrust_eps=None,
+                   reg_weight=None):
+        """Set any of T_max, the beta_dot_d filter, the hold threshold and the regulariser.
+
+        ``thrust_max`` [N] > 0, ``beta_dot_filter_tau`` [s] >= 0, ``thrust_eps`` [N] >= 0,
+        ``reg_weight`` (rho) > 0 (it bounds the split where a subplane is vertical); an
+        out-of-range value raises ValueError and changes nothing.
+        """
+        new = dict(thrust_max=self.thrust_max, beta_dot_filter_tau=self.beta_dot_filter_tau,
+                   thrust_eps=self.thrust_eps, reg_weight=self.reg_weight)
+        for name, value in (('thrust_max', thrust_max),
+                            ('beta_dot_filter_tau', beta_dot_filter_tau),
+                            ('thrust_eps', thrust_eps), ('reg_weight', reg_weight)):
+            if value is not None:
+                new[name] = float(value)
+        for name in ('thrust_max', 'reg_weight'):
+            if not 0.0 < new[name] < float('inf'):
+                raise ValueError(f'{name} must be > 0 and finite')
+        for name in ('beta_dot_filter_tau', 'thrust_eps'):
+            if not 0.0 <= new[name] < float('inf'):
+                raise ValueError(f'{name} must be >= 0 and finite')
+        self.thrust_max, self.beta_dot_filter_tau = new['thrust_max'], new['beta_dot_filter_tau']
+        self.thrust_eps, self.reg_weight = new['thrust_eps'], new['reg_weight']
+        self._reg = self.reg_weight / (self.thrust_max * self.thrust_max)   # rho / T_max^2
 
     def initial_memory(self, beta=(0.0, 0.0)):
         """Memory before the first call; ``beta`` (2,) [rad] seeds the continuity (measured)."""
