@@ -4,12 +4,12 @@ Two layers:
 
 * the public functions (``hat``, ``exp_so3``, ...) take and return ``numpy`` arrays;
 * the private ``_*`` helpers work on plain Python floats: 3-vectors are tuples, 3x3 matrices are
-  flat row-major 9-tuples ``(r00, r01, r02, r10, ..., r22)``. The controllers' hot path uses
-  them (the allocation and the attitude controller write the products and ``_log`` out in
-  line, with the same arithmetic: ``test/test_core_hotpath.py``), because for fixed-size 3x3
+  flat row-major 9-tuples ``(r00, r01, r02, r10, ..., r22)``. The control core's algorithms are
+  written with them (``R_e = _mtm(R_d, R)``, ``_log(R_e)``, ...), because for fixed-size 3x3
   math a numpy call costs about 1 us of overhead and a SciPy ``Rotation`` construction about
   10-20 us, which would not fit the 50 us control step (measured figures in
-  ``docs/conventions.md``). SciPy ``Rotation`` is used as the independent
+  ``docs/conventions.md``). Each public function is its helper plus the array conversion, so
+  there is one implementation of each formula. SciPy ``Rotation`` is used as the independent
   reference in the tests (quaternion and Euler conversions are cross-checked against it).
 
 Conventions (docs/conventions.md): ``R`` maps body to world; quaternions are (x, y, z, w),
@@ -39,6 +39,10 @@ def wrap_pi(a):
 
 def _cross(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
 def _dot(a, b):
@@ -96,20 +100,24 @@ def _rz(a):
 
 
 def _exp(xi):
-    """Rodrigues' formula (eq. 20) on a 3-tuple; series below |xi| = 1e-4."""
-    x, y, z = xi
-    t2 = x * x + y * y + z * z
-    if t2 < 1e-8:
+    """Rodrigues' formula (eq. 20) on a 3-tuple, as a flat 9-tuple; series below |xi| = 1e-6.
+
+    ``exp(hat(xi)) = I + a hat(xi) + b hat(xi)^2``, ``a = sin t / t``, ``b = (1 - cos t)/t^2``,
+    ``t = |xi|``. The simulator's integrator and its compiled kernel (``paduav_sim._physics``,
+    the same arithmetic in the same order) use it too.
+    """
+    tx, ty, tz = xi
+    t2 = tx * tx + ty * ty + tz * tz
+    if t2 < 1e-12:
         a = 1.0 - t2 / 6.0
         b = 0.5 - t2 / 24.0
     else:
         t = math.sqrt(t2)
         a = math.sin(t) / t
         b = (1.0 - math.cos(t)) / t2
-    xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
-    return (1.0 - b * (yy + zz), b * xy - a * z, b * xz + a * y,
-            b * xy + a * z, 1.0 - b * (xx + zz), b * yz - a * x,
-            b * xz - a * y, b * yz + a * x, 1.0 - b * (xx + yy))
+    return (1.0 - b * (ty * ty + tz * tz), -a * tz + b * tx * ty, a * ty + b * tx * tz,
+            a * tz + b * tx * ty, 1.0 - b * (tx * tx + tz * tz), -a * tx + b * ty * tz,
+            -a * ty + b * tx * tz, a * tx + b * ty * tz, 1.0 - b * (tx * tx + ty * ty))
 
 
 def _log(r):
