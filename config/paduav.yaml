@@ -3,6 +3,9 @@
 # dotted parameter names (vehicle.mass_subplane, gains.k_p, ...). The control library loads the
 # same file (paduav_control.core.params.load_params).
 # Units are SI; keys ending in _deg are degrees and are converted to radians once, on load.
+# Strict: every key is checked against paduav_control.core.schema.PARAMS_SCHEMA (unknown,
+# missing, type, range). This file is the one set of defaults: a partial --config, a scenario's
+# params: block and `stack ... --ros-args -p NAME:=VALUE` are merged over it.
 /**:
   ros__parameters:
     vehicle:                      # source: paper Table 1 (estimated parameters of the prototype)
@@ -38,6 +41,13 @@
       omega_dot_d_max: 200.0      # rad/s^2, norm clip of the feed-forward omega_dot_d
       beta_dot_filter_tau: 0.02   # s, low-pass of the filtered beta_dot_d
       thrust_reg_weight: 0.01     # -, Tikhonov weight keeping the min-dbeta split bounded
+    hinge:                        # the passive joints (assumed: the paper gives no values)
+      range_deg: [-150.0, 150.0]  # deg, [beta_min, beta_max] of each joint; null: continuous
+      stop_stiffness: 50.0        # N m/rad, penalty spring of the end stop beyond the range
+      stop_damping: 1.0           # N m s/rad, end-stop damping while in contact
+      friction_viscous: 0.0       # N m s/rad, viscous hinge friction (0: frictionless, paper)
+      friction_coulomb: 0.0       # N m, Coulomb hinge friction (0: frictionless, paper)
+      friction_smoothing: 0.05    # rad/s, the Coulomb term is tanh(beta_dot / this) smoothed
     sim:                          # plant simulator (paduav_sim), issue 4
       physics_rate_hz: 1000.0     # Hz, fixed-step RKMK4 rate of the multibody dynamics
       control_rate_hz: 200.0      # Hz, controller rate (headless runner and plant node)

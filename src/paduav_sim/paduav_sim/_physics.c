@@ -11,7 +11,8 @@
  *   accel(consts, R, beta, zeta, u, dist, flags) -> list of 8 floats
  *   advance(consts, state, act, cmd, dist, flags, alpha, h, n) -> None
  *
- *   consts (30,) : see paduav_sim.dynamics.PaduavDynamics.kernel_constants
+ *   consts (40,) : see paduav_sim.dynamics.PaduavDynamics.kernel_constants (with the hinge
+ *                  model: end stop and friction, hinge_torque below)
  *   state (22,)  : p (3) [m, world], R (9, row-major body-to-world), beta (2) [rad],
  *                  zeta (8) = (v_b, omega_b, beta_dot) [m/s, rad/s, body]; updated in place
  *   act (8,)     : actuator outputs T1, T2 [N], tau1 (3), tau2 (3) [N m, subplane frames];
@@ -31,8 +32,29 @@ enum {
     C_ML, C_SX, C_SY, C_SZ, C_G, C_JBX, C_JBY, C_JBZ,
     C_PC1X, C_PC1Y, C_PC1Z, C_PC2X, C_PC2Y, C_PC2Z, C_M1, C_M2,
     C_JS1A, C_JS1B, C_JS1C, C_JS2A, C_JS2B, C_JS2C,
-    C_MXX, C_MYY, C_MZZ, C_MXY, C_MXZ, C_MYZ, C_JYY1, C_JYY2, C_N
+    C_MXX, C_MYY, C_MZZ, C_MXY, C_MXZ, C_MYZ, C_JYY1, C_JYY2,
+    C_HON, C_HRANGE, C_HLO, C_HHI, C_HK, C_HC, C_HFRIC, C_HV, C_HF, C_HS, C_N
 };
+
+/* Hinge torque on subplane i about body +y: end stop and friction (dynamics.py hinge_torque). */
+static double hinge_torque(const double *k, double beta, double bd)
+{
+    double tau = 0.0;
+    if (k[C_HRANGE] != 0.0) {
+        if (beta > k[C_HHI]) {
+            tau = -(k[C_HK] * (beta - k[C_HHI]) + k[C_HC] * bd);
+            if (tau > 0.0)
+                tau = 0.0;
+        } else if (beta < k[C_HLO]) {
+            tau = k[C_HK] * (k[C_HLO] - beta) - k[C_HC] * bd;
+            if (tau < 0.0)
+                tau = 0.0;
+        }
+    }
+    if (k[C_HFRIC] != 0.0)
+        tau = tau - (k[C_HV] * bd + k[C_HF] * tanh(bd / k[C_HS]));
+    return tau;
+}
 
 /* One subplane's contribution, written as in dynamics.py's accel. */
 static void subplane(const double *k, int i, double beta, double bd, double thrust,
@@ -96,6 +118,10 @@ static void accel(const double *k, const double *R, const double *beta, const do
     fw[2] = (sx * gby - sy * gbx) - (wx * jby * wy - wy * jbx * wx);
     subplane(k, 0, beta[0], zeta[6], u[0], u + 2, vx, vy, vz, wx, wy, wz, fv, fw, &fb1, mw);
     subplane(k, 1, beta[1], zeta[7], u[1], u + 5, vx, vy, vz, wx, wy, wz, fv, fw, &fb2, mw);
+    if (k[C_HON] != 0.0) {
+        fb1 = fb1 + hinge_torque(k, beta[0], zeta[6]);
+        fb2 = fb2 + hinge_torque(k, beta[1], zeta[7]);
+    }
     if (flags & 1) {
         const double *fd = dist;
         fv[0] += R[0] * fd[0] + R[3] * fd[1] + R[6] * fd[2];

@@ -89,9 +89,17 @@ class PaduavDynamics:
         the joint axis is to pass through them (it is parallel to body y in any case).
     gravity : float
         ``g`` [m/s^2], >= 0; 0 switches gravity off.
+    hinge : dict, optional
+        Passive-joint model (the ``hinge:`` section of ``config/paduav.yaml``, radians):
+        ``range`` [beta_min, beta_max] or None, ``stop_stiffness`` [N m/rad],
+        ``stop_damping`` [N m s/rad], ``friction_viscous`` [N m s/rad], ``friction_coulomb``
+        [N m], ``friction_smoothing`` [rad/s]. None: frictionless joints without stops.
+        The joint torque (:meth:`hinge_torque`) acts between the body and subplane i, so it
+        enters only the generalised force of beta_i (its virtual power is tau beta_dot_i).
     """
 
-    def __init__(self, mass_body, mass_sub, inertia_body, inertia_sub, p_c, gravity=9.81):
+    def __init__(self, mass_body, mass_sub, inertia_body, inertia_sub, p_c, gravity=9.81,
+                 hinge=None):
         self.m_b = float(mass_body)
         self.m_sub = tuple(float(m) for m in mass_sub)
         self.J_b = _diag3(inertia_body, 'inertia_body')
@@ -114,18 +122,59 @@ class PaduavDynamics:
         self._mw = tuple(float(mw[i, j]) for i, j in idx)
         self._jb = tuple(float(x) for x in self.J_b)
         self._jyy = (float(self.J_sub[0][1]), float(self.J_sub[1][1]))
+        # hinge model: (on, has_range, lo, hi, k, c, has_friction, viscous, coulomb, smooth)
+        self._hinge = self._hinge_constants(hinge)
+        self._hinge_on = self._hinge[0] != 0.0
+
+    @staticmethod
+    def _hinge_constants(hinge):
+        if hinge is None:
+            return (0.0,) * 9 + (1.0,)
+        rng = hinge.get('range')
+        visc = float(hinge.get('friction_viscous', 0.0))
+        coul = float(hinge.get('friction_coulomb', 0.0))
+        has_range = 0.0 if rng is None else 1.0
+        has_fric = 1.0 if (visc != 0.0 or coul != 0.0) else 0.0
+        lo, hi = (0.0, 0.0) if rng is None else (float(rng[0]), float(rng[1]))
+        return (1.0 if (has_range or has_fric) else 0.0, has_range, lo, hi,
+                float(hinge.get('stop_stiffness', 0.0)), float(hinge.get('stop_damping', 0.0)),
+                has_fric, visc, coul, float(hinge.get('friction_smoothing', 1.0)))
+
+    def hinge_torque(self, beta, beta_dot):
+        """Torque [N m] of hinge i on subplane i about body +y (reaction on the body).
+
+        End stop (a penalty spring-damper beyond the range, pushing only):
+        ``-(k (beta - beta_max) + c beta_dot)`` clipped to <= 0 above the range, and
+        ``k (beta_min - beta) - c beta_dot`` clipped to >= 0 below it; friction
+        ``-(b beta_dot + f tanh(beta_dot / w))``. The compiled kernel repeats it exactly.
+        """
+        on, has_range, lo, hi, k, c, has_fric, visc, coul, smooth = self._hinge
+        tau = 0.0
+        if has_range != 0.0:
+            if beta > hi:
+                tau = -(k * (beta - hi) + c * beta_dot)
+                if tau > 0.0:
+                    tau = 0.0
+            elif beta < lo:
+                tau = k * (lo - beta) - c * beta_dot
+                if tau < 0.0:
+                    tau = 0.0
+        if has_fric != 0.0:
+            tau = tau - (visc * beta_dot + coul * math.tanh(beta_dot / smooth))
+        return tau
 
     @classmethod
-    def from_vehicle(cls, vehicle, gravity=None):
+    def from_vehicle(cls, vehicle, gravity=None, hinge=None):
         """Build from :class:`paduav_control.core.params.VehicleParams` (Table 1).
 
-        Subplane 1 at ``(+d, 0, 0)``, subplane 2 at ``(-d, 0, 0)``, ``d = arm_length``.
+        Subplane 1 at ``(+d, 0, 0)``, subplane 2 at ``(-d, 0, 0)``, ``d = arm_length``;
+        ``hinge``: the joint model (see the class).
         """
         d = float(vehicle.arm_length)
         return cls(vehicle.mass_body, (vehicle.mass_subplane, vehicle.mass_subplane),
                    vehicle.inertia_body, (vehicle.inertia_subplane, vehicle.inertia_subplane),
                    ((d, 0.0, 0.0), (-d, 0.0, 0.0)),
-                   vehicle.gravity if gravity is None else gravity)
+                   vehicle.gravity if gravity is None else gravity, hinge)
 
     # ------------------------------------------------------------------ reference (NumPy)
     def jacobians(self, beta):
@@ -177,7 +226,8 @@ class PaduavDynamics:
             g -= jv.T @ (mk * gb)
         return g
 
-    def generalized_input(self, beta, thrust, torque, R=None, f_dist=None, tau_dist=None):
+    def generalized_input(self, beta, thrust, torque, R=None, f_dist=None, tau_dist=None,
+                          beta_dot=None):
         """Generalised force ``Q`` (8,) by virtual power (eq. 45 in (v, omega, beta_dot)).
 
         Parameters
@@ -188,6 +238,7 @@ class PaduavDynamics:
         R : (3, 3) body-to-world, needed only with ``f_dist``
         f_dist : (3,) world force at the body centre [N], optional
         tau_dist : (3,) body torque [N m, body frame], optional
+        beta_dot : (2,) joint rates [rad/s], optional: adds the hinge torques (stop, friction)
         """
         q = np.zeros(8)
         torque = np.asarray(torque, dtype=float).reshape(2, 3)
@@ -197,6 +248,8 @@ class PaduavDynamics:
             q[0:3] += f
             q[3:6] += np.cross(self.p_c[k], f) + rk @ torque[k]
             q[6 + k] = torque[k][1]
+            if beta_dot is not None and self._hinge_on:
+                q[6 + k] += self.hinge_torque(beta[k], beta_dot[k])
         if f_dist is not None:
             q[0:3] += np.asarray(R).T @ np.asarray(f_dist, dtype=float)
         if tau_dist is not None:
@@ -247,12 +300,15 @@ class PaduavDynamics:
 
         Returns
         -------
-        array.array of 30 float64: ``m_L, s (3), g, J_b (3), p_c1 (3), p_c2 (3), m_1, m_2,
-        J_1 (3), J_2 (3), M_ww constant part (xx, yy, zz, xy, xz, yz), J_1yy, J_2yy``
-        [kg, kg m, m/s^2, kg m^2, m], in the order of the kernel's ``C_*`` indices.
+        array.array of 40 float64: ``m_L, s (3), g, J_b (3), p_c1 (3), p_c2 (3), m_1, m_2,
+        J_1 (3), J_2 (3), M_ww constant part (xx, yy, zz, xy, xz, yz), J_1yy, J_2yy`` and the
+        hinge model ``on, has_range, beta_min, beta_max, k_stop, c_stop, has_friction,
+        viscous, coulomb, smoothing`` [kg, kg m, m/s^2, kg m^2, m, rad, N m/rad, N m s/rad,
+        N m, rad/s], in the order of the kernel's ``C_*`` indices.
         """
         vals = [self.m_total, *self._s, self.g, *self._jb, *self._pc[0], *self._pc[1],
-                *self.m_sub, *self._Jsub[0], *self._Jsub[1], *self._mw, *self._jyy]
+                *self.m_sub, *self._Jsub[0], *self._Jsub[1], *self._mw, *self._jyy,
+                *self._hinge]
         return array.array('d', vals)
 
     def accel(self, R, beta, zeta, u):
@@ -340,6 +396,9 @@ class PaduavDynamics:
             mwzz += ja * sn * sn + jc * c * c
             mwxz += (jc - ja) * sn * c
         fb1, fb2 = fb
+        if self._hinge_on:      # the joint torques act on the beta rows only
+            fb1 = fb1 + self.hinge_torque(beta[0], zeta[6])
+            fb2 = fb2 + self.hinge_torque(beta[1], zeta[7])
         if fd is not None:
             fvx += R[0] * fd[0] + R[3] * fd[1] + R[6] * fd[2]
             fvy += R[1] * fd[0] + R[4] * fd[1] + R[7] * fd[2]

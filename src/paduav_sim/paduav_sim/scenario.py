@@ -2,12 +2,19 @@
 
 Usage::
 
-    scenario --scenario case1 --controller singularity_free [--duration S] [--seed N]
-             [--ideal] [--config PATH] [--scenario-dir DIR] [--no-plots]
-             [--fail-on-divergence] --out DIR
+    scenario --scenario case1 [--controller singularity_free|baseline] [--duration S]
+             [--seed N] [--ideal] [--config PATH] [--scenario-dir DIR] [--no-plots]
+             [--out DIR] [--ros-args -p NAME:=VALUE ...]
 
 ``--scenario`` is a name looked up in ``config/scenarios/NAME.yaml`` (or a path to a YAML file).
-Each control step (``sim.control_rate_hz``, default 200 Hz) at time t:
+The scenario format, its schema and the campaign API are in ``docs/scenarios.md``:
+:func:`load_scenario` reads a file into a plain mapping (as written), :func:`resolve` validates
+a mapping (after any edits) into a :class:`Scenario` (the controller's parameters with the
+scenario's ``params:`` merged over ``config/paduav.yaml``, the plant's true vehicle with its
+``plant:`` merged over that model, the reference, the events), and :func:`run` flies it and
+returns ``(summary, table)`` without writing files unless ``out_dir`` is given.
+
+Each control step (``sim.control_rate_hz``, 200 Hz) at time t:
 
 1. ``world.sense()`` draws a noisy undelayed sample stamped t, pushed into the per-stream
    :class:`paduav_sim.world.FeedbackDelays` (the same DelayLine the ROS subscriptions use);
@@ -15,14 +22,18 @@ Each control step (``sim.control_rate_hz``, default 200 Hz) at time t:
 3. its commands are applied (held) and the physics advances one control period
    (``sim.physics_rate_hz`` RKMK4 substeps, default 1 kHz).
 
-Outputs in ``--out``: ``trajectory.csv`` (one row per control step: TRUE state at t, reference,
-the commands applied from t), ``summary.json`` and the plots of :mod:`paduav_sim.plots`.
-Divergence: the run stops at a non-finite state or command, or when ``|p - p_d|`` exceeds
-``sim.divergence_position_error``; ``summary.json`` records it.
+Outputs in ``--out`` (default ``out/<scenario>-<controller>``; the previous outputs there are
+removed first): ``trajectory.csv`` (one row per control step: TRUE state at t, reference, the
+commands applied from t), ``summary.json``, ``params.yaml`` (the effective parameters) and the
+plots of :mod:`paduav_sim.plots`. Divergence: the run stops at a non-finite state or command,
+or when ``|p - p_d|`` exceeds ``sim.divergence_position_error``; ``summary.json`` records it.
+
+Exit codes (:mod:`paduav_control.cli`): 0 done, 2 a user error (one line, no traceback),
+3 diverged.
 """
 
-import argparse
 import csv
+from dataclasses import dataclass, field
 import json
 import math
 import os
@@ -30,13 +41,25 @@ import sys
 import time
 
 import numpy as np
+import yaml
 
+from paduav_control import cli
 from paduav_control.core import reference as refgen, so3
 from paduav_control.core.errors import InvalidInput, NumericalError
-from paduav_control.core.params import convert_degrees, default_config_path, load_params
+from paduav_control.core.params import (
+    default_config_path,
+    load_tree,
+    PaduavParams,
+    params_from_tree,
+    parse_override,
+    read_parameter_file,
+    validate_params,
+    write_parameter_file,
+)
+from paduav_control.core.schema import ConfigError, merge, SCENARIO_SCHEMA, validate
 from paduav_control.core.types import BodyState
 
-from .world import SimWorld
+from .world import plant_model, PlantModel, SimWorld
 
 COLUMNS = (
     't', 'px', 'py', 'pz', 'px_d', 'py_d', 'pz_d',
@@ -61,37 +84,160 @@ def scenario_dir():
         return os.path.abspath(os.path.join(here, '..', '..', '..', 'config', 'scenarios'))
 
 
+def find_scenario(name_or_path, directory=None):
+    """Path of a scenario: an existing file, or ``<directory>/<name>.yaml``."""
+    if os.path.isfile(name_or_path):
+        return name_or_path
+    directory = directory or scenario_dir()
+    path = os.path.join(directory, f'{name_or_path}.yaml')
+    if os.path.isfile(path):
+        return path
+    try:
+        names = sorted(os.path.splitext(f)[0] for f in os.listdir(directory)
+                       if f.endswith('.yaml'))
+    except OSError:
+        names = []
+    from paduav_control.core.schema import nearest
+    near = nearest(name_or_path, names)
+    raise ConfigError(f'scenario {name_or_path!r} not found (no such file, nor {path})'
+                      + (f'; did you mean {near!r}?' if near else
+                         (f'; available: {", ".join(names)}' if names else '')))
+
+
+class ScenarioDoc(dict):
+    """A scenario mapping as written in its file; ``path`` is the file it came from."""
+
+    path = ''
+
+
 def load_scenario(name_or_path, directory=None):
-    """Load a scenario YAML (degrees converted) by name or path; returns a dict."""
-    import yaml
-    path = name_or_path
-    if not os.path.isfile(path):
-        path = os.path.join(directory or scenario_dir(), f'{name_or_path}.yaml')
-    if not os.path.isfile(path):
-        raise FileNotFoundError(f'scenario {name_or_path!r} not found (looked for {path})')
+    """Read a scenario YAML by name or path into a mapping as written (no check yet).
+
+    The campaign API: edit values at dotted paths of the returned mapping (e.g.
+    ``params.gains.k_p``), then call :func:`resolve` (or :func:`validate_scenario`).
+    """
+    path = find_scenario(name_or_path, directory)
     try:
         with open(path, 'r', encoding='utf-8') as stream:
             doc = yaml.safe_load(stream)
+    except OSError as exc:
+        raise ConfigError(f'{path}: cannot read: {exc.strerror or exc}') from exc
     except yaml.YAMLError as exc:
-        raise ValueError(f'{path}: malformed YAML: {exc}') from exc
+        mark = getattr(exc, 'problem_mark', None)
+        line = f' (line {mark.line + 1})' if mark is not None else ''
+        raise ConfigError(f'{path}: malformed YAML: {getattr(exc, "problem", exc)}{line}') \
+            from exc
     if not isinstance(doc, dict):
-        raise ValueError(f'{path}: expected a mapping')
-    doc = convert_degrees(doc)
-    doc.setdefault('name', os.path.splitext(os.path.basename(path))[0])
-    doc['path'] = path
-    return doc
+        raise ConfigError(f'{path}: expected a mapping (name, duration, initial, reference, '
+                          f'...), got {type(doc).__name__}')
+    out = ScenarioDoc(doc)
+    out.path = path
+    return out
+
+
+def validate_scenario(mapping, source=None):
+    """Check a scenario mapping against the schema; returns it normalised (radians, SI).
+
+    Raises
+    ------
+    ConfigError
+        One line naming the file, the full key and what is wrong.
+    """
+    source = source or getattr(mapping, 'path', '') or 'scenario'
+    spec = validate(mapping, SCENARIO_SCHEMA, source)
+    if spec.get('name') is None:
+        base = getattr(mapping, 'path', '') or source
+        spec['name'] = os.path.splitext(os.path.basename(base))[0] or 'scenario'
+    return spec
+
+
+@dataclass
+class Scenario:
+    """A validated run description (:func:`resolve`)."""
+
+    name: str
+    path: str
+    duration: float                 # s
+    initial: BodyState
+    reference: object               # FlatTrajectory
+    params: PaduavParams            # the controller's model and every section of paduav.yaml
+    plant: PlantModel               # the plant's true vehicle
+    events: list = field(default_factory=list)
+    spec: dict = field(default_factory=dict)   # the validated mapping
+
+
+def resolve(mapping, source=None, params=None, config=None, overrides=(), merge_params=True):
+    """Validate a scenario mapping into a :class:`Scenario`.
+
+    Parameters
+    ----------
+    mapping : dict
+        From :func:`load_scenario` (possibly edited).
+    source : str, optional
+        Named in the messages (default: the file of ``mapping``).
+    params : PaduavParams, optional
+        The base parameters (default: ``config/paduav.yaml`` with ``config`` merged over).
+    config : str, optional
+        A partial parameter file merged over ``config/paduav.yaml`` (when ``params`` is None).
+    overrides : list of (name, value)
+        ``-p`` overrides, applied after the scenario's ``params:``.
+    merge_params : bool
+        Merge the scenario's ``params:`` (False when ``params`` already includes it).
+    """
+    source = source or getattr(mapping, 'path', '') or 'scenario'
+    spec = validate_scenario(mapping, source)
+    scen_params = spec.get('params') if merge_params else None
+    if params is None:
+        tree = load_tree(config, overrides, scen_params)
+    else:
+        from paduav_control.core.params import apply_overrides
+        tree = apply_overrides(merge(params.raw, scen_params or {}), overrides)
+    try:
+        model = params_from_tree(tree)
+    except ConfigError as exc:
+        raise ConfigError(f'{source}: params: {exc}') from exc
+    base_dir = os.path.dirname(os.path.abspath(getattr(mapping, 'path', '') or source))
+    try:
+        traj = refgen.from_config(spec['reference'], base_dir)
+    except refgen.ReferenceError as exc:
+        raise ConfigError(f'{source}: {exc}') from exc
+    scn = Scenario(name=spec['name'], path=getattr(mapping, 'path', '') or source,
+                   duration=spec['duration'], initial=initial_state(spec), reference=traj,
+                   params=model, plant=plant_model(model, spec.get('plant')),
+                   events=list(spec.get('events') or []), spec=spec)
+    check_hinge_range(scn, source)
+    return scn
+
+
+def check_hinge_range(scn, source):
+    """Refuse a pitch reference the controller's hinge range cannot follow.
+
+    With level subplanes the joints turn opposite to the body pitch (beta_i = -theta), so a
+    reference whose -theta leaves ``hinge.range_deg`` needs a joint past its stop. A
+    continuous joint (``range_deg: null``) allows any pitch, several turns included.
+    """
+    rng = scn.params.raw['hinge']['range']
+    if rng is None:
+        return
+    ts = np.arange(0.0, scn.duration + 1e-9, 0.01)
+    theta = np.array([scn.reference.pitch(t)[0] for t in ts])
+    lo, hi = float(-np.max(theta)), float(-np.min(theta))
+    if lo < rng[0] or hi > rng[1]:
+        raise ConfigError(
+            f'{source}: reference: the pitch spans [{math.degrees(-hi):.1f}, '
+            f'{math.degrees(-lo):.1f}] deg, so the joints (beta = -pitch) would leave the hinge '
+            f'range hinge.range_deg [{math.degrees(rng[0]):.1f}, {math.degrees(rng[1]):.1f}]; '
+            'widen it in params: (null: a continuous joint)')
 
 
 def initial_state(scn):
-    """BodyState from a scenario's ``initial:`` mapping (radians, SI)."""
-    ini = scn.get('initial', {}) or {}
-    R = so3.euler_zyx_to_matrix(ini.get('roll', 0.0), ini.get('pitch', 0.0), ini.get('yaw', 0.0))
-    return BodyState(p=np.asarray(ini.get('p', [0.0, 0.0, 0.0]), dtype=float),
-                     v=np.asarray(ini.get('v', [0.0, 0.0, 0.0]), dtype=float),
-                     q=so3.matrix_to_quat(R),
-                     omega=np.asarray(ini.get('omega', [0.0, 0.0, 0.0]), dtype=float),
-                     beta=np.asarray(ini.get('beta', [0.0, 0.0]), dtype=float),
-                     beta_dot=np.asarray(ini.get('beta_dot', [0.0, 0.0]), dtype=float), t=0.0)
+    """BodyState from a validated scenario's ``initial:`` mapping (radians, SI)."""
+    ini = scn['initial']
+    R = so3.euler_zyx_to_matrix(ini['roll'], ini['pitch'], ini['yaw'])
+    return BodyState(p=np.asarray(ini['p'], dtype=float), v=np.asarray(ini['v'], dtype=float),
+                     q=so3.matrix_to_quat(R), omega=np.asarray(ini['omega'], dtype=float),
+                     beta=np.asarray(ini['beta'], dtype=float),
+                     beta_dot=np.asarray(ini['beta_dot'], dtype=float), t=0.0)
 
 
 _NAN2 = (math.nan, math.nan)
@@ -123,39 +269,45 @@ def x_axis_error(R, theta, psi):
     return math.acos(max(-1.0, min(1.0, dot)))
 
 
-def make_controller(params, name):
-    """The control core's PaduavController with the chosen allocation."""
+def make_controller(params, name, thrust_method=None):
+    """The control core's PaduavController with the chosen allocation and thrust split."""
     from paduav_control.core.controller import PaduavController
-    return PaduavController(params, allocation=name)
+    method = thrust_method or params.raw['nodes']['thrust_method']
+    return PaduavController(params, allocation=name, thrust_method=method)
 
 
-def run(scn, controller='singularity_free', params=None, duration=None, seed=0, ideal=False,
-        out_dir=None, plots=True):
-    """Run a scenario; returns ``(summary dict, table dict of arrays)``.
+def run(scn, controller=None, params=None, duration=None, seed=0, ideal=False, out_dir=None,
+        plots=True):
+    """Fly a scenario headless; returns ``(summary dict, table dict of arrays)``.
 
     Parameters
     ----------
-    scn : dict from :func:`load_scenario`
-    controller : 'singularity_free' or 'baseline'
-    params : PaduavParams (default: :func:`load_params`)
+    scn : Scenario from :func:`resolve`, or a mapping from :func:`load_scenario` (resolved
+        here over ``params``)
+    controller : 'singularity_free' or 'baseline' (default: ``nodes.controller``)
+    params : PaduavParams, the base parameters of a mapping ``scn`` (default:
+        ``config/paduav.yaml``); ignored for a resolved :class:`Scenario`
     duration : simulated time [s] (default: the scenario's)
     seed : noise and disturbance seed
     ideal : no noise, delays, disturbance or rotor lag
-    out_dir : write trajectory.csv, summary.json and plots there when given
+    out_dir : write trajectory.csv, summary.json, params.yaml and plots there when given
     """
-    params = params or load_params()
-    world = SimWorld(params, seed=seed, ideal=ideal)
+    if not isinstance(scn, Scenario):
+        scn = resolve(scn, params=params)
+    params = scn.params
+    controller = controller or params.raw['nodes']['controller']
+    world = SimWorld(params, seed=seed, ideal=ideal, plant=scn.plant, events=scn.events)
     ctrl = make_controller(params, controller)
     if hasattr(ctrl, 'reset'):
         ctrl.reset()
-    traj = refgen.from_config(scn.get('reference', {}))
-    duration = float(scn.get('duration', 20.0) if duration is None else duration)
+    traj = scn.reference
+    duration = float(scn.duration if duration is None else duration)
     dt = world.control_period
     substeps = world.control_period / world.h
     if abs(substeps - round(substeps)) > 1e-9:
         raise ValueError('sim.physics_rate_hz must be a multiple of sim.control_rate_hz')
     bound = float(world.sim_cfg['divergence_position_error'])
-    world.reset(initial_state(scn))
+    world.reset(scn.initial)
     delays = world.make_delays()
     delays.prime(world.sense())
     n_steps = int(round(duration / dt))
@@ -219,7 +371,7 @@ def run(scn, controller='singularity_free', params=None, duration=None, seed=0, 
     summary.update(diverged=diverged, diverged_at=diverged_at, divergence_reason=reason,
                    controller_invalid_steps=invalid, controller_errors=errors)
     if out_dir:
-        write_outputs(out_dir, table, summary, plots)
+        write_outputs(out_dir, table, summary, plots, params=params.raw)
     return summary, table
 
 
@@ -229,8 +381,9 @@ def summarize(table, scn, controller, seed, ideal, duration, wall, world):
     n = int(t.size)
     sim_time = n * world.control_period
     e = table['pos_err']
+    name = scn.name if isinstance(scn, Scenario) else scn.get('name')
     out = {
-        'scenario': scn.get('name'), 'controller': controller, 'seed': int(seed),
+        'scenario': name, 'controller': controller, 'seed': int(seed),
         'ideal': bool(ideal), 'duration_requested': duration, 'duration_simulated': sim_time,
         'control_steps': n, 'physics_rate_hz': 1.0 / world.h,
         'control_rate_hz': 1.0 / world.control_period,
@@ -269,13 +422,37 @@ def summarize(table, scn, controller, seed, ideal, duration, wall, world):
             table['beta1'] - table['beta1_d'], table['beta2'] - table['beta2_d']]))))),
         'delays': dict(world.delays), 'noise': dict(world.noise),
         'disturbance': dict(world.dist_cfg) if not ideal else None,
+        'model_mass_total': world.params.vehicle.mass_total,
+        'plant_mass_total': world.vehicle.mass_total,
+        'events': len(world.events),
+        'hinge_stop_time': _stop_time(table, world),
     })
     return out
 
 
-def write_outputs(out_dir, table, summary, plots=True):
-    """Write ``trajectory.csv``, ``summary.json`` and (optionally) the plots."""
+def _stop_time(table, world):
+    """Time [s] either joint spent beyond the plant's hinge range (on its end stop)."""
+    rng = (world.plant.hinge or {}).get('range')
+    if rng is None:
+        return 0.0
+    out = np.zeros(table['t'].size, dtype=bool)
+    for name in ('beta1', 'beta2'):
+        b = table[name]
+        out |= (b < rng[0]) | (b > rng[1])
+    return float(np.count_nonzero(out) * world.control_period)
+
+
+def write_outputs(out_dir, table, summary, plots=True, params=None):
+    """Write ``trajectory.csv``, ``summary.json``, ``params.yaml`` and (optionally) the plots.
+
+    ``params``: the validated parameter tree of the run, written as ``params.yaml`` (a ROS 2
+    parameter file that reproduces it with ``--config``).
+    """
     os.makedirs(out_dir, exist_ok=True)
+    if params is not None:
+        write_parameter_file(params, os.path.join(out_dir, 'params.yaml'),
+                             f'effective parameters of {summary.get("scenario")}, '
+                             f'{summary.get("controller")}')
     with open(os.path.join(out_dir, 'trajectory.csv'), 'w', encoding='utf-8',
               newline='') as stream:
         writer = csv.writer(stream)
@@ -300,42 +477,75 @@ def _json_default(x):
     return str(x)
 
 
-def main(argv=None):
-    """Entry point of the ``scenario`` executable.
+def build_parser():
+    """The command line of ``scenario`` (errors are one line, exit 2)."""
+    ap = cli.Parser(prog='scenario', description='Run a PADUAV scenario headless.')
+    ap.add_argument('--scenario', required=True, help='name in config/scenarios or a path')
+    ap.add_argument('--controller', default=None, choices=('singularity_free', 'baseline'),
+                    help='default: nodes.controller of the configuration')
+    ap.add_argument('--duration', type=cli.positive_seconds, default=None,
+                    help="simulated time [s] (default: the scenario's)")
+    ap.add_argument('--seed', type=cli.seed, default=0)
+    ap.add_argument('--ideal', action='store_true',
+                    help='no noise, delays, disturbance or rotor lag')
+    ap.add_argument('--config', default=None,
+                    help='a (partial) parameter file merged over config/paduav.yaml')
+    ap.add_argument('--scenario-dir', default=None)
+    ap.add_argument('--no-plots', action='store_true')
+    ap.add_argument('--out', default=None,
+                    help='output directory (default: out/<scenario>-<controller>)')
+    return ap
 
-    Returns 0 when the run completed (a divergence is a result, recorded in summary.json), or
-    1 for a diverged run with ``--fail-on-divergence``.
+
+def parameter_layers(config, ros_overrides, source='--ros-args'):
+    """The parameter tree from ``--config`` and ``--ros-args`` (``--params-file``, ``-p``).
+
+    Files are merged in order over ``config/paduav.yaml``, then the ``-p`` values; every layer
+    is validated like the parameter file (partial).
     """
-    parser = argparse.ArgumentParser(description='Run a PADUAV scenario headless.')
-    parser.add_argument('--scenario', required=True, help='name in config/scenarios or a path')
-    parser.add_argument('--controller', default='singularity_free',
-                        choices=('singularity_free', 'baseline'))
-    parser.add_argument('--duration', type=float, default=None, help='simulated time [s]')
-    parser.add_argument('--seed', type=int, default=0)
-    parser.add_argument('--ideal', action='store_true',
-                        help='no noise, delays, disturbance or rotor lag')
-    parser.add_argument('--config', default=None, help='paduav.yaml (default: located)')
-    parser.add_argument('--scenario-dir', default=None)
-    parser.add_argument('--no-plots', action='store_true')
-    parser.add_argument('--fail-on-divergence', action='store_true',
-                        help='exit with status 1 when the run diverged')
-    parser.add_argument('--out', required=True, help='output directory')
-    args = parser.parse_args(argv)
-    try:  # a bad configuration is reported in one line (exit 2), not as a traceback
-        params = load_params(args.config)
-        scn = load_scenario(args.scenario, args.scenario_dir)
-        refgen.from_config(scn.get('reference', {}))
-        initial_state(scn)
-    except (OSError, KeyError, TypeError, ValueError) as exc:   # ParamsError is a ValueError
+    tree = load_tree(config)
+    overrides = []
+    for kind, text in ros_overrides:
+        if kind == 'file':
+            tree = merge(tree, validate_params(read_parameter_file(text), text, partial=True))
+        else:
+            overrides.append(parse_override(text, f'{source} -p'))
+    if overrides:
+        from paduav_control.core.params import apply_overrides
+        tree = apply_overrides(tree, overrides, f'{source} -p')
+    return tree
+
+
+def prepare(args, ros_overrides):
+    """Resolve the command line into ``(Scenario, controller, out_dir)``; raise on an error."""
+    tree = parameter_layers(args.config, ros_overrides)
+    base = params_from_tree(tree)
+    scn = resolve(load_scenario(args.scenario, args.scenario_dir), params=base)
+    controller = args.controller or scn.params.raw['nodes']['controller']
+    out = args.out or cli.default_out_dir(scn.name, controller)
+    return scn, controller, cli.prepare_out_dir(out)
+
+
+def main(argv=None):
+    """Entry point of the ``scenario`` executable; returns the exit code.
+
+    0 when the run completed, 2 on a user error (one line on stderr), 3 when it diverged.
+    """
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        own, ros_overrides, other = cli.split_ros_args(argv)
+        if other:
+            raise cli.UserError(f'--ros-args: the headless runner takes only -p NAME:=VALUE '
+                                f'and --params-file FILE, got {" ".join(other)}')
+        args = build_parser().parse_args(own)
+        scn, controller, out = prepare(args, ros_overrides)
+    except (ConfigError, cli.UserError) as exc:
         print(f'scenario: error: {exc}', file=sys.stderr)
-        return 2
-    summary, _ = run(scn, args.controller, params, args.duration, args.seed, args.ideal,
-                     args.out, plots=not args.no_plots)
-    keys = ('scenario', 'controller', 'duration_simulated', 'diverged', 'diverged_at',
-            'rms_position_error', 'max_position_error', 'final_x_axis_error_deg',
-            'final_attitude_error_deg', 'max_thrust', 'real_time_factor')
-    print(json.dumps({k: summary.get(k) for k in keys}, default=_json_default))
-    return 1 if (args.fail_on_divergence and summary.get('diverged')) else 0
+        return cli.EXIT_USER
+    summary, _ = run(scn, controller, duration=args.duration, seed=args.seed, ideal=args.ideal,
+                     out_dir=out, plots=not args.no_plots)
+    cli.report(out, summary)
+    return cli.exit_code_of(summary)
 
 
 if __name__ == '__main__':

@@ -10,12 +10,21 @@
   undelayed samples and each subscription applies the same DelayLine, so both paths give the
   same measurements for the same seed.
 
+The plant's true vehicle (:class:`PlantModel`: mass, inertia, arm length, thrust and torque
+limits, rotor lag, hinge stops and friction) defaults to the controller's model and is set
+separately by a scenario's ``plant:`` block. Scenario events act here, so that the headless
+runner and the plant node share them: gusts add to the disturbance (sampled at the middle of
+each :meth:`SimWorld.advance` call), a thrust loss scales the thrust and torque of one
+subplane's rotor group, a sensor dropout holds the last sample of its streams in
+:meth:`SimWorld.sense`.
+
 Randomness comes from ``numpy.random.SeedSequence(seed)`` spawned into independent generators
 for the sensor noise and the disturbance, so the disturbance does not depend on how often the
 sensors are read, and a run with the same seed and call sequence repeats bit for bit.
 """
 
 import array
+from dataclasses import dataclass, field
 import math
 import warnings
 
@@ -23,6 +32,8 @@ import numpy as np
 
 from paduav_control.core import so3
 from paduav_control.core.delay import DelayLine
+from paduav_control.core.params import VehicleParams
+from paduav_control.core.schema import merge, STREAMS
 from paduav_control.core.types import BodyState
 
 from .dynamics import PaduavDynamics
@@ -35,47 +46,40 @@ except ImportError:  # pragma: no cover - exercised only where the extension is 
 
 PHYSICS_BACKENDS = ('auto', 'compiled', 'python')
 
-STREAMS = ('position', 'velocity', 'attitude', 'angular_velocity', 'joint_angle', 'joint_rate')
-
-SIM_DEFAULTS = {
-    'physics_rate_hz': 1000.0,      # Hz, RKMK4 step rate
-    'control_rate_hz': 200.0,       # Hz, controller rate (headless runner, plant node)
-    'rotor_time_constant': 0.0,     # s, first-order thrust/torque lag; 0 disables
-    'clip_torque': True,            # clip tau_i to +-vehicle.torque_max at the plant
-    'divergence_position_error': 5.0,  # m, runner stops when |p - p_d| exceeds this
-    'physics_backend': 'auto',      # auto | compiled | python (see SimWorld)
-}
-DELAY_DEFAULTS = {                  # s, Section 5
-    'position': 0.02, 'velocity': 0.02, 'attitude': 0.01, 'angular_velocity': 0.01,
-    'joint_angle': 0.01, 'joint_rate': 0.01,
-}
-NOISE_DEFAULTS = {                  # standard deviations, white Gaussian per sample
-    'position': 0.005,              # m
-    'velocity': 0.01,               # m/s
-    'attitude': math.radians(0.2),  # rad, rotation vector about body axes
-    'angular_velocity': 0.01,       # rad/s
-    'joint_angle': math.radians(0.2),  # rad
-    'joint_rate': 0.02,             # rad/s
-}
-DISTURBANCE_DEFAULTS = {
-    'force': [0.0, 0.0, 0.0],        # N, constant world force at the body centre
-    'torque': [0.0, 0.0, 0.0],       # N m, constant body torque
-    'force_std': 0.0,                # N, Gaussian part, per world axis
-    'torque_std': 0.0,               # N m, Gaussian part, per body axis
-    'resample_period': 0.1,          # s, the Gaussian part is held this long
-}
+FIELDS = {'position': 'p', 'velocity': 'v', 'attitude': 'q', 'angular_velocity': 'omega',
+          'joint_angle': 'beta', 'joint_rate': 'beta_dot'}   # stream -> BodyState field
 
 
-def _section(raw, name, defaults):
-    out = {k: (list(v) if isinstance(v, list) else v) for k, v in defaults.items()}
-    given = raw.get(name) or {}
-    if not isinstance(given, dict):
-        raise ValueError(f'{name}: expected a mapping')
-    for key, value in given.items():
-        if key not in out:
-            raise ValueError(f'{name}.{key}: unknown parameter')
-        out[key] = value
-    return out
+@dataclass
+class PlantModel:
+    """The plant's true vehicle (a scenario's ``plant:``; the controller's model by default).
+
+    ``vehicle`` (masses, inertias, arm length, thrust and torque limits, gravity),
+    ``rotor_time_constant`` [s], ``clip_torque``, ``hinge`` (the ``hinge:`` section, radians).
+    """
+
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    rotor_time_constant: float = 0.0
+    clip_torque: bool = True
+    hinge: dict = None
+
+
+def plant_model(params, plant=None):
+    """:class:`PlantModel`: the controller's model with a scenario's ``plant:`` merged over it.
+
+    ``plant``: a validated partial tree (``vehicle``, ``rotor_time_constant``, ``clip_torque``,
+    ``hinge``); ``params``: the controller's :class:`PaduavParams`.
+    """
+    raw = params.raw
+    base = {'vehicle': {f: (v.tolist() if isinstance(v, np.ndarray) else v)
+                        for f, v in vars(params.vehicle).items()},
+            'rotor_time_constant': raw['sim']['rotor_time_constant'],
+            'clip_torque': raw['sim']['clip_torque'], 'hinge': raw['hinge']}
+    tree = merge(base, plant or {})
+    vehicle = VehicleParams(**{k: (np.array(v, dtype=float) if isinstance(v, list) else v)
+                               for k, v in tree['vehicle'].items()})
+    return PlantModel(vehicle, float(tree['rotor_time_constant']), bool(tree['clip_torque']),
+                      dict(tree['hinge']))
 
 
 class FeedbackDelays:
@@ -123,29 +127,42 @@ class SimWorld:
     Parameters
     ----------
     params : paduav_control.core.params.PaduavParams
-        ``.vehicle`` (Table 1) and ``.raw`` with optional ``sim``, ``delays``, ``noise``,
-        ``disturbance`` sections (defaults above).
+        The controller's model: ``.vehicle`` (Table 1) and ``.raw``, the validated tree with
+        the ``sim``, ``hinge``, ``delays``, ``noise`` and ``disturbance`` sections.
     seed : int
         Seed of the noise and disturbance generators.
     ideal : bool
         Turn off noise, delays, disturbance and rotor lag.
+    plant : PlantModel, optional
+        The true vehicle (default: :func:`plant_model` of ``params``).
+    events : list of dict
+        Validated scenario events (``gust``, ``thrust_loss``, ``sensor_dropout``;
+        ``docs/scenarios.md``).
     """
 
-    def __init__(self, params, seed=0, ideal=False):
-        raw = params.raw or {}
+    def __init__(self, params, seed=0, ideal=False, plant=None, events=()):
+        raw = params.raw
         self.params = params
-        self.vehicle = params.vehicle
+        self.plant = plant if plant is not None else plant_model(params)
+        self.vehicle = self.plant.vehicle
         self.ideal = bool(ideal)
-        self.sim_cfg = _section(raw, 'sim', SIM_DEFAULTS)
-        self.delays = _section(raw, 'delays', DELAY_DEFAULTS)
-        self.noise = _section(raw, 'noise', NOISE_DEFAULTS)
-        self.dist_cfg = _section(raw, 'disturbance', DISTURBANCE_DEFAULTS)
+        self.sim_cfg = dict(raw['sim'])
+        self.sim_cfg['rotor_time_constant'] = self.plant.rotor_time_constant
+        self.sim_cfg['clip_torque'] = self.plant.clip_torque
+        self.delays = dict(raw['delays'])
+        self.noise = dict(raw['noise'])
+        self.dist_cfg = dict(raw['disturbance'])
         if self.ideal:
             self.delays = dict.fromkeys(self.delays, 0.0)
             self.noise = dict.fromkeys(self.noise, 0.0)
-            self.dist_cfg = dict(DISTURBANCE_DEFAULTS)
+            self.dist_cfg = {'force': [0.0] * 3, 'torque': [0.0] * 3, 'force_std': 0.0,
+                             'torque_std': 0.0, 'resample_period': 1.0}
             self.sim_cfg['rotor_time_constant'] = 0.0
-        self.dynamics = PaduavDynamics.from_vehicle(self.vehicle)
+        self.events = list(events)
+        self._gusts = [e for e in self.events if e['type'] == 'gust']
+        self._losses = [e for e in self.events if e['type'] == 'thrust_loss']
+        self._dropouts = [e for e in self.events if e['type'] == 'sensor_dropout']
+        self.dynamics = PaduavDynamics.from_vehicle(self.vehicle, hinge=self.plant.hinge)
         self.physics_backend = self._choose_backend(self.sim_cfg['physics_backend'])
         self._kconst = (self.dynamics.kernel_constants()
                         if self.physics_backend == 'compiled' else None)
@@ -202,12 +219,16 @@ class SimWorld:
         self.rng_noise = np.random.default_rng(noise_seq)
         self.rng_dist = np.random.default_rng(dist_seq)
         self._cmd = [0.0, 0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)]   # commanded (clipped)
+        self._eff = self._cmd     # what the rotors make (a thrust loss scales it)
+        self._held = {}           # sensor dropouts: stream -> last delivered value
+        self._gust = (None, None)
         self._act = [0.0, 0.0, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]   # after the rotor lag
         self.rejected = 0
         self.saturated = 0
         self._dist_next = self._t0
         self._dist_force = None
         self._dist_torque = None
+        self._base_force = self._base_torque = None
         self._update_disturbance()
 
     @property
@@ -303,7 +324,52 @@ class SimWorld:
                           min(max(torque[2], -m2), m2)]
             new.append((tc, tuple(torque)))
         self._cmd = [new[0][0], new[1][0], new[0][1], new[1][1]]
+        self._eff = self._cmd
+        if self._losses:
+            self._eff = self._after_thrust_loss(self._cmd)
         return True
+
+    def _after_thrust_loss(self, cmd):
+        """The commands scaled by the active thrust losses (factor on T_i and tau_i)."""
+        t = self.t
+        scale = [1.0, 1.0]
+        for e in self._losses:
+            end = e['t0'] + e['duration'] if e.get('duration') is not None else math.inf
+            if e['t0'] <= t + 1e-12 and t < end - 1e-12:
+                scale[e['subplane'] - 1] *= e['factor']
+        if scale == [1.0, 1.0]:
+            return cmd
+        return [cmd[0] * scale[0], cmd[1] * scale[1], tuple(x * scale[0] for x in cmd[2]),
+                tuple(x * scale[1] for x in cmd[3])]
+
+    def gust(self, t):
+        """Gust force [N, world] and torque [N m, body] at ``t`` [s] (None when zero).
+
+        ``step``: the peak during ``[t0, t0 + duration)``; ``one_cosine``: the peak times
+        ``(1 - cos(2 pi (t - t0) / duration)) / 2`` over the same interval.
+        """
+        f = np.zeros(3)
+        n = np.zeros(3)
+        for e in self._gusts:
+            x = (t - e['t0']) / e['duration']
+            if not 0.0 <= x < 1.0:
+                continue
+            w = 1.0 if e['shape'] == 'step' else 0.5 * (1.0 - math.cos(2.0 * math.pi * x))
+            f += w * np.asarray(e['force'], dtype=float)
+            n += w * np.asarray(e['torque'], dtype=float)
+        return (tuple(f.tolist()) if np.any(f != 0.0) else None,
+                tuple(n.tolist()) if np.any(n != 0.0) else None)
+
+    def _combine_disturbance(self):
+        """The disturbance acting now: the persistent one plus the gust."""
+        gf, gn = self._gust
+
+        def add(a, b):
+            if a is None or b is None:
+                return a if b is None else b
+            return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+        self._dist_force = add(self._base_force, gf)
+        self._dist_torque = add(self._base_torque, gn)
 
     def _update_disturbance(self):
         cfg = self.dist_cfg
@@ -313,8 +379,9 @@ class SimWorld:
             f = f + self.rng_dist.normal(0.0, float(cfg['force_std']), 3)
         if float(cfg['torque_std']) > 0.0:
             n = n + self.rng_dist.normal(0.0, float(cfg['torque_std']), 3)
-        self._dist_force = tuple(float(x) for x in f) if np.any(f != 0.0) else None
-        self._dist_torque = tuple(float(x) for x in n) if np.any(n != 0.0) else None
+        self._base_force = tuple(float(x) for x in f) if np.any(f != 0.0) else None
+        self._base_torque = tuple(float(x) for x in n) if np.any(n != 0.0) else None
+        self._combine_disturbance()
         self._dist_next = self.t + float(cfg['resample_period'])
 
     def advance(self, duration):
@@ -330,11 +397,14 @@ class SimWorld:
         alpha = 1.0 - math.exp(-self.h / tau_r) if tau_r > 0.0 else 1.0
         resample = float(self.dist_cfg['force_std']) > 0.0 or \
             float(self.dist_cfg['torque_std']) > 0.0
+        if self._gusts:
+            self._gust = self.gust(self.t + 0.5 * n * self.h)
+            self._combine_disturbance()
         if self.physics_backend == 'compiled':
             self._advance_compiled(n, alpha, resample)
             return
         accel = self.dynamics.accel
-        cmd = self._cmd
+        cmd = self._eff
         act = self._act
         for _ in range(n):
             if resample and self.t >= self._dist_next - 1e-12:
@@ -356,7 +426,7 @@ class SimWorld:
         x = array.array('d', self._p + self._R + self._beta + self._zeta)
         a = self._act
         act = array.array('d', (a[0], a[1], *a[2], *a[3]))
-        c = self._cmd
+        c = self._eff
         cmd = array.array('d', (c[0], c[1], *c[2], *c[3]))
         h = self.h
         done = 0
@@ -392,8 +462,27 @@ class SimWorld:
 
         Noise (std from ``noise:``): additive Gaussian on p, v (world), omega (body), beta,
         beta_dot; attitude ``R_meas = R exp(hat(n))`` with ``n`` Gaussian per body axis.
-        The generator draws 16 normals per call in a fixed order.
+        The generator draws 16 normals per call in a fixed order. During a sensor dropout the
+        dropped streams repeat the last value they delivered (stamped ``t``).
         """
+        sample = self._sense()
+        if self._dropouts:
+            self._apply_dropouts(sample)
+        return sample
+
+    def _apply_dropouts(self, sample):
+        t = self.t
+        dropped = set()
+        for e in self._dropouts:
+            if e['t0'] <= t + 1e-12 and t < e['t0'] + e['duration'] - 1e-12:
+                dropped.update(e['streams'])
+        for stream, name in FIELDS.items():
+            if stream in dropped and stream in self._held:
+                setattr(sample, name, self._held[stream].copy())
+            else:
+                self._held[stream] = np.array(getattr(sample, name), dtype=float)
+
+    def _sense(self):
         std = self._noise_std
         if std is None:
             return self.true_state()

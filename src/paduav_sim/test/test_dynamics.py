@@ -232,3 +232,78 @@ def test_reduced_inertia_matches_control_core_m_res():
         np.testing.assert_allclose(Ml[3:6, 3:6], m_res, atol=1e-12)
         np.testing.assert_allclose(Ml[3:6, 6:8], 0.0, atol=1e-12)
         np.testing.assert_allclose(np.diag(Ml[6:8, 6:8]), [0.021, 0.021], atol=1e-15)
+
+
+HINGE = {'range': [-0.6, 0.4], 'stop_stiffness': 40.0, 'stop_damping': 0.0,
+         'friction_viscous': 0.0, 'friction_coulomb': 0.0, 'friction_smoothing': 0.05}
+
+
+def with_hinge(**changes):
+    hinge = dict(HINGE, **changes)
+    return PaduavDynamics(1.2, (1.1, 1.4), (0.019, 0.021, 0.039),
+                          ((0.0167, 0.021, 0.0167), (0.02, 0.03, 0.01)),
+                          ((0.4, 0.05, 0.02), (-0.35, 0.0, -0.03)), gravity=0.0, hinge=hinge)
+
+
+def _stop_energy(beta):
+    k, (lo, hi) = HINGE['stop_stiffness'], HINGE['range']
+    return sum(0.5 * k * (max(0.0, b - hi) ** 2 + max(0.0, lo - b) ** 2) for b in beta)
+
+
+def test_hinge_stop_is_an_internal_conservative_spring():
+    """An undamped end stop conserves momentum and energy + its spring energy, and bounces."""
+    dyn = with_hinge()
+    p, R, beta, zeta = tumbling()
+    E0 = dyn.energy(mat(R), p, beta, zeta) + _stop_energy(beta)
+    L0, H0 = dyn.momentum(mat(R), p, beta, zeta)
+    lows, highs = [], []
+    for _ in range(20):
+        p, R, beta, zeta = run(dyn, p, R, beta, zeta, NO_INPUT, 2e-4, 500)
+        E = dyn.energy(mat(R), p, beta, zeta) + _stop_energy(beta)
+        L, H = dyn.momentum(mat(R), p, beta, zeta)
+        assert abs(E - E0) / E0 < 1e-6
+        np.testing.assert_allclose(L, L0, atol=1e-9)
+        np.testing.assert_allclose(H, H0, atol=1e-8 * max(1.0, np.linalg.norm(H0)))
+        lows.append(min(beta))
+        highs.append(max(beta))
+    # the free joints would turn several radians (test above); the stops keep them near range
+    assert min(lows) > -0.6 - 1.0 and max(highs) < 0.4 + 1.0
+
+
+def test_hinge_friction_and_stop_damping_dissipate_but_conserve_momentum():
+    for changes in ({'friction_viscous': 0.02}, {'friction_coulomb': 0.05},
+                    {'stop_damping': 0.5}):
+        dyn = with_hinge(**changes)
+        p, R, beta, zeta = tumbling()
+        L0, H0 = dyn.momentum(mat(R), p, beta, zeta)
+        energy = [dyn.energy(mat(R), p, beta, zeta) + _stop_energy(beta)]
+        for _ in range(10):
+            p, R, beta, zeta = run(dyn, p, R, beta, zeta, NO_INPUT, 2e-4, 500)
+            energy.append(dyn.energy(mat(R), p, beta, zeta) + _stop_energy(beta))
+        assert all(b < a + 1e-9 for a, b in zip(energy, energy[1:])), changes
+        assert energy[-1] < 0.99 * energy[0], changes
+        L, H = dyn.momentum(mat(R), p, beta, zeta)
+        np.testing.assert_allclose(L, L0, atol=1e-9)
+        np.testing.assert_allclose(H, H0, atol=1e-8 * max(1.0, np.linalg.norm(H0)))
+
+
+def test_hinge_torque_model():
+    dyn = with_hinge(stop_damping=2.0, friction_viscous=0.1, friction_coulomb=0.3)
+    assert dyn.hinge_torque(0.0, 0.0) == 0.0
+    # beyond beta_max, moving further: spring and damper push back
+    assert dyn.hinge_torque(0.5, 1.0) == pytest.approx(-(40.0 * 0.1 + 2.0) - 0.1
+                                                        - 0.3 * math.tanh(20.0))
+    # beyond beta_min and leaving the stop fast: the stop never pulls (clipped at 0)
+    assert dyn.hinge_torque(-0.61, -0.0) == pytest.approx(40.0 * 0.01)
+    assert dyn.hinge_torque(-0.61, 5.0) == pytest.approx(-0.5 - 0.3 * math.tanh(100.0))
+    # the fast path and the NumPy terms agree with the joint torques
+    rng = np.random.default_rng(8)
+    for _ in range(20):
+        R = list(expm_so3(*rng.normal(size=3)))
+        beta, zeta = rng.normal(size=2), rng.normal(size=8) * 3.0
+        T, tau = rng.uniform(0.0, 40.0, 2), rng.normal(size=(2, 3))
+        q = dyn.generalized_input(beta, T, tau, beta_dot=zeta[6:8])
+        ref = dyn.accel_reference(mat(R), beta, zeta, q)
+        fast = dyn.accel(R, list(beta), list(zeta),
+                         (T[0], T[1], tuple(tau[0]), tuple(tau[1]), None, None))
+        np.testing.assert_allclose(fast, ref, rtol=1e-10, atol=1e-10)

@@ -7,6 +7,7 @@ rotor lag, over a whole closed-loop case, and through :class:`SimWorld` with bot
 """
 
 import array
+import copy
 import math
 import random
 
@@ -24,6 +25,11 @@ from paduav_sim.world import SimWorld
 PARAMS = load_params()
 DYN = PaduavDynamics.from_vehicle(PARAMS.vehicle)
 K = DYN.kernel_constants()
+# the hinge model active: a narrow range (the random states are often beyond it), friction
+DYN_H = PaduavDynamics.from_vehicle(PARAMS.vehicle, hinge={
+    'range': [-0.8, 0.5], 'stop_stiffness': 40.0, 'stop_damping': 1.5,
+    'friction_viscous': 0.05, 'friction_coulomb': 0.2, 'friction_smoothing': 0.05})
+K_H = DYN_H.kernel_constants()
 
 finite = st.floats(-20.0, 20.0, allow_nan=False, allow_infinity=False)
 
@@ -54,25 +60,43 @@ def _u(act, fd, nd):
 
 
 def test_constants_layout():
-    assert len(K) == _physics.N_CONSTANTS == 30
+    assert len(K) == _physics.N_CONSTANTS == 40
     assert K[0] == DYN.m_total
     assert K[4] == DYN.g
 
 
 @pytest.mark.parametrize('with_dist', [0, 1, 2, 3])
-def test_accel_and_step_bit_identical_on_random_states(with_dist):
+@pytest.mark.parametrize('dyn, consts', [(DYN, K), (DYN_H, K_H)], ids=['free', 'hinge'])
+def test_accel_and_step_bit_identical_on_random_states(with_dist, dyn, consts):
     rng = random.Random(100 + with_dist)
     for _ in range(500):
         p, R, beta, zeta, act, fd, nd = _random_case(rng, with_dist)
         dist, flags = _dist(fd, nd)
-        ref = DYN.accel(R, beta, zeta, _u(act, fd, nd))
-        got = _physics.accel(K, _d(R), _d(beta), _d(zeta), _d(act), dist, flags)
+        ref = dyn.accel(R, beta, zeta, _u(act, fd, nd))
+        got = _physics.accel(consts, _d(R), _d(beta), _d(zeta), _d(act), dist, flags)
         assert got == ref
         x = _d(p + R + beta + zeta)
         a = _d(act)
-        _physics.advance(K, x, a, _d(act), dist, flags, 1.0, 1e-3, 1)
-        pr, Rr, br, zr = rkmk4_step(DYN.accel, p, R, beta, zeta, _u(act, fd, nd), 1e-3)
+        _physics.advance(consts, x, a, _d(act), dist, flags, 1.0, 1e-3, 1)
+        pr, Rr, br, zr = rkmk4_step(dyn.accel, p, R, beta, zeta, _u(act, fd, nd), 1e-3)
         assert x.tolist() == pr + Rr + br + zr
+
+
+def test_hinge_model_changes_the_dynamics_only_beyond_the_range_or_with_friction():
+    rng = random.Random(5)
+    inside = beyond = 0
+    dyn = PaduavDynamics.from_vehicle(PARAMS.vehicle, hinge=dict(PARAMS.raw['hinge']))
+    for _ in range(300):
+        p, R, beta, zeta, act, fd, nd = _random_case(rng, 0)
+        a, b = DYN.accel(R, beta, zeta, _u(act, fd, nd)), dyn.accel(R, beta, zeta,
+                                                                    _u(act, fd, nd))
+        lo, hi = PARAMS.raw['hinge']['range']
+        if all(lo <= x <= hi for x in beta):
+            inside += 1
+            assert a == b      # the default file's hinge (no friction): same bits in range
+        else:
+            beyond += 1
+    assert inside > 100 and beyond > 20
 
 
 @settings(max_examples=300, deadline=None)
@@ -111,7 +135,7 @@ def test_bad_buffers_are_clear_errors():
     with pytest.raises(ValueError, match='state'):
         _physics.advance(K, _d([0.0] * 21), a, a, _d([0.0] * 6), 0, 1.0, 1e-3, 1)
     with pytest.raises(ValueError, match='consts'):
-        _physics.advance(_d([0.0] * 29), x, a, a, _d([0.0] * 6), 0, 1.0, 1e-3, 1)
+        _physics.advance(_d([0.0] * 39), x, a, a, _d([0.0] * 6), 0, 1.0, 1e-3, 1)
     with pytest.raises(BufferError):   # read-only state
         _physics.advance(K, bytes(22 * 8), a, a, _d([0.0] * 6), 0, 1.0, 1e-3, 1)
     with pytest.raises(ValueError):
@@ -123,9 +147,10 @@ def _world(backend, **sections):
     params = load_params()
     raw = params.raw
     raw.setdefault('sim', {})['physics_backend'] = backend
+    events = sections.pop('events', ())
     for name, values in sections.items():
         raw.setdefault(name, {}).update(values)
-    return SimWorld(params, seed=3)
+    return SimWorld(params, seed=3, events=events)
 
 
 def test_world_backends_agree_with_lag_and_resampled_disturbance():
@@ -154,6 +179,35 @@ def test_world_backends_agree_with_lag_and_resampled_disturbance():
     for x, y in zip(worlds[0].applied, worlds[1].applied):
         assert np.array_equal(x, y)
     assert worlds[0]._dist_force == worlds[1]._dist_force
+
+
+def test_world_backends_agree_with_hinge_stops_friction_gusts_and_thrust_loss():
+    """The plant's hinge model and the scenario events, through both backends, same bits."""
+    extra = {'hinge': {'range': [-0.3, 0.2], 'stop_stiffness': 30.0, 'stop_damping': 1.0,
+                       'friction_viscous': 0.03, 'friction_coulomb': 0.1,
+                       'friction_smoothing': 0.05},
+             'events': [{'type': 'gust', 'shape': 'one_cosine', 't0': 0.05, 'duration': 0.1,
+                         'force': [3.0, -2.0, 1.0], 'torque': [0.1, 0.0, -0.1]},
+                        {'type': 'gust', 'shape': 'step', 't0': 0.12, 'duration': 0.05,
+                         'force': [0.0, 1.0, 0.0], 'torque': [0.0, 0.0, 0.0]},
+                        {'type': 'thrust_loss', 't0': 0.1, 'subplane': 2, 'factor': 0.6,
+                         'duration': None}]}
+    worlds = [_world(b, **copy.deepcopy(extra)) for b in ('python', 'compiled')]
+    start = BodyState(p=np.array([0.0, 0.0, 1.0]), omega=np.array([0.0, 0.3, 0.0]),
+                      beta=np.array([0.15, -0.25]), beta_dot=np.array([2.0, -2.0]), t=0.0)
+    for w in worlds:
+        w.reset(start)
+    for k in range(40):
+        c1 = SubplaneCommand(thrust=9.0, torque=np.array([0.01, 0.2, -0.01]))
+        c2 = SubplaneCommand(thrust=9.5, torque=np.array([-0.01, -0.2, 0.02]))
+        for w in worlds:
+            w.apply(c1, c2)
+            w.advance(0.005)
+    a, b = (w.true_state() for w in worlds)
+    for field in ('p', 'v', 'q', 'omega', 'beta', 'beta_dot'):
+        assert np.array_equal(getattr(a, field), getattr(b, field)), field
+    assert a.beta[0] < 0.2 + 0.1 and a.beta[1] > -0.3 - 0.1   # the stops held the joints
+    assert worlds[0]._eff[1] == pytest.approx(0.6 * 9.5)
 
 
 def test_backend_choice_is_validated():

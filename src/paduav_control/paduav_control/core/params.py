@@ -1,10 +1,14 @@
 """Vehicle constants and controller gains as data, loaded from ``config/paduav.yaml``.
 
 The YAML is a ROS 2 parameter file (``/**: ros__parameters: {...}``) so that the nodes and the
-headless tools read one file. Keys ending in ``_deg`` are degrees and are converted to radians
-here, once. Sources: paper Table 1 (vehicle) and Table 2 (gains).
+headless tools read one file. It is checked against :data:`paduav_control.core.schema.
+PARAMS_SCHEMA` (unknown keys, missing keys, types, ranges); keys ending in ``_deg`` are degrees
+and are converted to radians here, once. ``config/paduav.yaml`` is the one set of defaults: a
+partial ``--config``, a scenario's ``params:`` block and ``-p NAME:=VALUE`` overrides are merged
+over it (:func:`load_tree`). Sources: paper Table 1 (vehicle) and Table 2 (gains).
 """
 
+import copy
 from dataclasses import dataclass, field, fields
 import math
 import os
@@ -12,26 +16,43 @@ import os
 import numpy as np
 import yaml
 
+from .schema import (
+    ConfigError,
+    flatten,
+    Key,
+    lookup,
+    merge,
+    nearest,
+    PARAMS_SCHEMA,
+    set_dotted,
+    validate,
+)
 
-class ParamsError(ValueError):
+
+class ParamsError(ConfigError):
     """A configuration file or value is malformed or out of range; the message names it."""
+
+
+def _from_file(section, name):
+    """Dataclass default read from ``config/paduav.yaml`` (the one set of defaults)."""
+    def make():
+        value = default_tree()[section][name]
+        return np.array(value, dtype=float) if isinstance(value, list) else value
+    return field(default_factory=make)
 
 
 @dataclass
 class VehicleParams:
-    """PADUAV constants (Table 1). Units in the field names' comments."""
+    """PADUAV constants (Table 1); units and ranges in :data:`schema.VEHICLE`."""
 
-    mass_subplane: float = 1.251          # kg, m_i
-    mass_body: float = 1.251              # kg, m_b
-    inertia_subplane: np.ndarray = field(
-        default_factory=lambda: np.array([0.0167, 0.021, 0.0167]))  # kg m^2, diag J_i
-    inertia_body: np.ndarray = field(
-        default_factory=lambda: np.array([0.019, 0.021, 0.039]))    # kg m^2, diag J_b
-    arm_length: float = 0.4               # m, p_ix
-    thrust_max: float = 40.0              # N, T_max
-    torque_max: np.ndarray = field(
-        default_factory=lambda: np.array([2.0, 2.0, 0.5]))          # N m, per subplane axis
-    gravity: float = 9.81                 # m/s^2
+    mass_subplane: float = _from_file('vehicle', 'mass_subplane')        # kg, m_i
+    mass_body: float = _from_file('vehicle', 'mass_body')                # kg, m_b
+    inertia_subplane: np.ndarray = _from_file('vehicle', 'inertia_subplane')  # kg m^2, diag
+    inertia_body: np.ndarray = _from_file('vehicle', 'inertia_body')     # kg m^2, diag J_b
+    arm_length: float = _from_file('vehicle', 'arm_length')              # m, p_ix
+    thrust_max: float = _from_file('vehicle', 'thrust_max')              # N, T_max
+    torque_max: np.ndarray = _from_file('vehicle', 'torque_max')         # N m, per axis
+    gravity: float = _from_file('vehicle', 'gravity')                    # m/s^2
 
     @property
     def mass_total(self):
@@ -41,33 +62,32 @@ class VehicleParams:
 
 @dataclass
 class Gains:
-    """Controller gains (Table 2) and the hybrid hysteresis width."""
+    """Controller gains (Table 2) and the core's additions; units in :data:`schema.GAINS`."""
 
-    k_p: float = 1.2              # 1/s^2
-    k_v: float = 1.2              # 1/s
-    k_xi: float = 2.0             # 1/s^2
-    k_omega: float = 5.0          # 1/s
-    k_p_beta: float = 2.0         # N m / rad
-    k_d_beta: float = 2.0         # N m s / rad (Table 2: 5.0; see config/paduav.yaml)
-    hysteresis_delta: float = 0.1  # rad
-    # additions of the control core (not in Table 2; docs/conventions.md)
-    force_eps: float = 0.1              # N, allocation projection / zero-force threshold
-    omega_filter_tau: float = 0.02      # s, low-pass of the filtered omega_d
-    omega_dot_filter_tau: float = 0.02  # s, low-pass of the filtered omega_dot_d
-    omega_d_max: float = 20.0           # rad/s, norm clip of omega_d
-    z3_rate_max: float = 20.0           # rad/s, rate limit of z3 (degenerate-force continuity)
-    omega_dot_d_max: float = 200.0      # rad/s^2, norm clip of omega_dot_d
-    beta_dot_filter_tau: float = 0.02   # s, low-pass of the filtered beta_dot_d
-    thrust_reg_weight: float = 0.01     # -, Tikhonov weight of the min-dbeta split
+    k_p: float = _from_file('gains', 'k_p')                      # 1/s^2
+    k_v: float = _from_file('gains', 'k_v')                      # 1/s
+    k_xi: float = _from_file('gains', 'k_xi')                    # 1/s^2
+    k_omega: float = _from_file('gains', 'k_omega')              # 1/s
+    k_p_beta: float = _from_file('gains', 'k_p_beta')            # N m / rad
+    k_d_beta: float = _from_file('gains', 'k_d_beta')            # N m s / rad
+    hysteresis_delta: float = _from_file('gains', 'hysteresis_delta')  # rad
+    force_eps: float = _from_file('gains', 'force_eps')          # N
+    omega_filter_tau: float = _from_file('gains', 'omega_filter_tau')  # s
+    omega_dot_filter_tau: float = _from_file('gains', 'omega_dot_filter_tau')  # s
+    omega_d_max: float = _from_file('gains', 'omega_d_max')      # rad/s
+    z3_rate_max: float = _from_file('gains', 'z3_rate_max')      # rad/s
+    omega_dot_d_max: float = _from_file('gains', 'omega_dot_d_max')  # rad/s^2
+    beta_dot_filter_tau: float = _from_file('gains', 'beta_dot_filter_tau')  # s
+    thrust_reg_weight: float = _from_file('gains', 'thrust_reg_weight')  # -
 
 
 @dataclass
 class PaduavParams:
-    """Everything the control core needs; ``raw`` keeps the whole parameter tree."""
+    """Everything the control core needs; ``raw`` is the whole validated tree (radians)."""
 
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     gains: Gains = field(default_factory=Gains)
-    raw: dict = field(default_factory=dict)
+    raw: dict = field(default_factory=lambda: copy.deepcopy(default_tree()))
 
 
 def default_config_path():
@@ -116,79 +136,169 @@ def _to_rad(key, value):
         raise ParamsError(f'{key}: expected degrees as a number, got {value!r}') from exc
 
 
-def read_parameter_tree(path):
-    """Read a ROS 2 parameter YAML and return the merged ``ros__parameters`` dict (radians)."""
+def read_parameter_file(path):
+    """The ``ros__parameters`` trees of a ROS 2 parameter YAML, merged, as written (no check).
+
+    Raises
+    ------
+    ParamsError
+        On a missing file, malformed YAML or a file that is not a parameter file.
+    """
     try:
         with open(path, 'r', encoding='utf-8') as stream:
             doc = yaml.safe_load(stream)
     except OSError as exc:
-        raise ParamsError(f'{path}: cannot read: {exc}') from exc
+        raise ParamsError(f'{path}: cannot read: {exc.strerror or exc}') from exc
     except yaml.YAMLError as exc:
-        raise ParamsError(f'{path}: malformed YAML: {exc}') from exc
+        raise ParamsError(f'{path}: malformed YAML: {_yaml_reason(exc)}') from exc
     if not isinstance(doc, dict):
-        raise ParamsError(f'{path}: expected a mapping at the top level')
+        raise ParamsError(f'{path}: expected a ROS 2 parameter file (/**: ros__parameters: '
+                          '{...}), got no mapping')
     merged = {}
     for node, body in doc.items():
-        if not isinstance(body, dict) or 'ros__parameters' not in body:
-            raise ParamsError(f'{path}: entry {node!r} has no ros__parameters mapping')
+        if not isinstance(body, dict) or set(body) != {'ros__parameters'}:
+            near = nearest(node, ('/**',)) if isinstance(body, dict) else None
+            raise ParamsError(f'{path}: {node}: expected a node entry with only '
+                              'ros__parameters (/**: ros__parameters: {...})'
+                              + (f', e.g. {near}' if near else ''))
         params = body['ros__parameters']
         if not isinstance(params, dict):
             raise ParamsError(f'{path}: {node}.ros__parameters must be a mapping')
-        _deep_merge(merged, params)
-    return convert_degrees(merged)
+        merged = merge(merged, params)
+    return merged
 
 
-def _deep_merge(dst, src):
-    for key, value in src.items():
-        if isinstance(value, dict) and isinstance(dst.get(key), dict):
-            _deep_merge(dst[key], value)
-        else:
-            dst[key] = value
+def _yaml_reason(exc):
+    """One line of a YAML error: the problem and its line."""
+    mark = getattr(exc, 'problem_mark', None)
+    problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
+    return f'{problem} (line {mark.line + 1})' if mark is not None else problem
 
 
-def _fill(cls, section, name):
-    obj = cls()
-    if section is None:
-        return obj
-    if not isinstance(section, dict):
-        raise ParamsError(f'{name}: expected a mapping')
-    known = {f.name: f for f in fields(cls)}
-    for key, value in section.items():
-        if key not in known:
-            raise ParamsError(f'{name}.{key}: unknown parameter')
-        default = getattr(obj, key)
-        if isinstance(default, np.ndarray):
-            arr = np.asarray(value, dtype=float) if isinstance(value, list) else None
-            if arr is None or arr.shape != default.shape:
-                raise ParamsError(
-                    f'{name}.{key}: expected a list of {default.size} numbers, got {value!r}')
-            value = arr
-        else:
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ParamsError(f'{name}.{key}: expected a number, got {value!r}')
-            value = float(value)
-        vals = np.atleast_1d(value)
-        if not np.all(np.isfinite(vals)) or np.any(vals <= 0.0):
-            raise ParamsError(f'{name}.{key}: must be finite and > 0, got {value!r}')
-        setattr(obj, key, value)
-    return obj
+def read_parameter_tree(path):
+    """Read a ROS 2 parameter YAML and return the merged ``ros__parameters`` dict (radians).
+
+    No schema check (the MAVLink bridge's files have their own); see :func:`load_tree`.
+    """
+    return convert_degrees(read_parameter_file(path))
+
+
+def validate_params(tree, source, partial=False):
+    """Validate a ``ros__parameters`` tree as written against :data:`schema.PARAMS_SCHEMA`."""
+    return validate(tree, PARAMS_SCHEMA, source, partial=partial)
+
+
+_DEFAULT = {}
+
+
+def default_tree():
+    """The validated tree of ``config/paduav.yaml`` (radians); read once per path."""
+    path = default_config_path()
+    if path not in _DEFAULT:
+        _DEFAULT[path] = validate_params(read_parameter_file(path), path)
+    return _DEFAULT[path]
+
+
+def parse_override(text, source='-p'):
+    """``NAME:=VALUE`` (the ROS habit) -> (name as written, value parsed as YAML)."""
+    if ':=' not in text:
+        raise ParamsError(f'{source} {text}: expected NAME:=VALUE')
+    name, raw = text.split(':=', 1)
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ''
+    except yaml.YAMLError as exc:
+        raise ParamsError(f'{source} {text}: malformed value: {_yaml_reason(exc)}') from exc
+    return name.strip(), value
+
+
+def apply_overrides(tree, overrides, source='-p'):
+    """Set validated ``(dotted name as written, value)`` pairs in a copy of ``tree``."""
+    out = copy.deepcopy(tree)
+    for name, value in overrides:
+        try:
+            key = lookup(PARAMS_SCHEMA, name)
+        except ConfigError as exc:
+            raise ParamsError(f'{source} {name}: {_strip(exc, name)}') from exc
+        checked = key.check(value, f'{source} {name}')
+        set_dotted(out, name[:-4] if key.deg else name, checked)
+    return out
+
+
+def _strip(exc, name):
+    text = str(exc)
+    return text[len(name) + 2:] if text.startswith(name + ': ') else text
+
+
+def load_tree(path=None, overrides=(), scenario_params=None, scenario_source=''):
+    """The validated parameter tree: ``config/paduav.yaml`` with the partial layers merged.
+
+    Layers, each validated as a partial tree naming its source: ``path`` (a ``--config`` file:
+    every key optional, merged over ``config/paduav.yaml``), ``scenario_params`` (a scenario's
+    ``params:`` block, already validated), then ``overrides`` (``-p NAME:=VALUE`` pairs).
+    """
+    tree = copy.deepcopy(default_tree())
+    if path is not None and os.path.abspath(path) != os.path.abspath(default_config_path()):
+        tree = merge(tree, validate_params(read_parameter_file(path), path, partial=True))
+    if scenario_params:
+        tree = merge(tree, scenario_params)
+    return apply_overrides(tree, overrides)
+
+
+def _values(cls, section):
+    out = {}
+    for f in fields(cls):
+        value = section[f.name]
+        out[f.name] = np.array(value, dtype=float) if isinstance(value, list) else value
+    return out
 
 
 def params_from_tree(tree):
-    """Build :class:`PaduavParams` from a parameter tree (dict), validating every value."""
-    return PaduavParams(
-        vehicle=_fill(VehicleParams, tree.get('vehicle'), 'vehicle'),
-        gains=_fill(Gains, tree.get('gains'), 'gains'),
-        raw=tree,
-    )
+    """Build :class:`PaduavParams` from a validated tree (radians, floats).
+
+    Sections or keys missing from ``tree`` are taken from ``config/paduav.yaml``; values are
+    checked against the schema (an error names the key).
+    """
+    full = merge(default_tree(), tree)
+    for name in ('vehicle', 'gains'):
+        validate(_as_written(full[name], PARAMS_SCHEMA[name]), PARAMS_SCHEMA[name], '', name)
+    return PaduavParams(vehicle=VehicleParams(**_values(VehicleParams, full['vehicle'])),
+                        gains=Gains(**_values(Gains, full['gains'])), raw=full)
 
 
-def load_params(path=None):
-    """Load ``config/paduav.yaml`` (or ``path``) into :class:`PaduavParams`.
+def _as_written(section, schema):
+    """A validated section back in its written form (``_deg`` names, degrees)."""
+    out = {}
+    for name, value in section.items():
+        key = schema.get(name)
+        if isinstance(key, Key) and key.deg and value is not None:
+            value = ([math.degrees(v) for v in value] if isinstance(value, list)
+                     else math.degrees(value))
+            out[f'{name}_deg'] = value
+        else:
+            out[name] = value.tolist() if isinstance(value, np.ndarray) else value
+    return out
+
+
+def load_params(path=None, overrides=()):
+    """Load ``config/paduav.yaml`` (with a partial ``path`` merged over it) into PaduavParams.
 
     Raises
     ------
     ParamsError
         On a missing file, malformed YAML, an unknown key or a value out of range.
     """
-    return params_from_tree(read_parameter_tree(path or default_config_path()))
+    return params_from_tree(load_tree(path, overrides))
+
+
+def write_parameter_file(tree, path, header=''):
+    """Write a validated tree as a ROS 2 parameter file (``/**: ros__parameters:``).
+
+    Degrees in ``_deg`` keys: the form every node reads with ``--params-file``.
+    """
+    written = {}
+    for name, _key, value in flatten(tree, PARAMS_SCHEMA):
+        set_dotted(written, name, value)
+    with open(path, 'w', encoding='utf-8') as stream:
+        if header:
+            stream.write(''.join(f'# {line}\n' for line in header.splitlines()))
+        yaml.safe_dump({'/**': {'ros__parameters': written}}, stream, sort_keys=False)
