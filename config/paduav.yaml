@@ -42,7 +42,7 @@
       beta_dot_filter_tau: 0.02   # s, low-pass of the filtered beta_dot_d
       thrust_reg_weight: 0.01     # -, Tikhonov weight keeping the min-dbeta split bounded
     hinge:                        # the passive joints (assumed: the paper gives no values)
-      range_deg: [-150.0, 150.0]  # deg, [beta_min, beta_max] of each joint; null: continuous
+      range_deg: [-150.0, 150.0]  # deg, [beta_min, beta_max] of each joint (end stops)
       stop_stiffness: 50.0        # N m/rad, penalty spring of the end stop beyond the range
       stop_damping: 1.0           # N m s/rad, end-stop damping while in contact
       friction_viscous: 0.0       # N m s/rad, viscous hinge friction (0: frictionless, paper)

@@ -13,37 +13,55 @@ import pytest
 stack = pytest.importorskip('paduav_control.nodes.stack')
 
 
-def _opts(*args):
-    return stack.build_parser().parse_args(['--config', '/tmp/p.yaml', *args])
+@pytest.fixture
+def opts(tmp_path):
+    config = tmp_path / 'p.yaml'
+    config.write_text('/**:\n  ros__parameters:\n    gains: {k_p: 1}\n')
+
+    def make(*args, ros=()):
+        o = stack.build_parser().parse_args(['--config', str(config), '--out',
+                                             str(tmp_path / 'o'), *args])
+        return stack.configure(o, list(ros))
+    return make
 
 
-def test_separate_processes_one_per_node_with_the_shared_configuration():
-    cmds = dict(stack.process_commands(_opts('--scenario', 'case2', '--seed', '4',
-                                             '--controller', 'baseline', '--out', '/tmp/o'),
-                                       python='py'))
+def test_separate_processes_one_per_node_with_the_shared_configuration(opts, tmp_path):
+    o = opts('--scenario', 'case2', '--seed', '4', '--controller', 'baseline',
+             ros=['-p', 'gains.k_v:=2', '-r', '/paduav/odom:=/x'])
+    cmds = dict(stack.process_commands(o, python='py'))
     assert set(cmds) == {'plant', 'reference', 'position_controller', 'flatness_allocation',
                          'attitude_controller', 'joint_tracker1', 'joint_tracker2'}
+    params = str(tmp_path / 'o' / 'params.yaml')
     for name, argv in cmds.items():
         assert argv[:2] == ['py', '-m']
-        assert '--params-file' in argv and '/tmp/p.yaml' in argv
-        assert f'__node:={name}' in argv
-        assert 'nodes.controller:=baseline' in argv and 'use_sim_time:=true' in argv
+        assert argv[argv.index('--params-file') + 1] == params
+        assert f'__node:={name}' in argv and 'use_sim_time:=true' in argv
+        assert '/paduav/odom:=/x' in argv
     assert 'subplane:=1' in cmds['joint_tracker1'] and 'subplane:=2' in cmds['joint_tracker2']
     assert 'nodes.plant.seed:=4' in cmds['plant']
-    assert 'nodes.plant.out_dir:=/tmp/o' in cmds['plant']
-    assert 'reference.scenario:=case2' in cmds['reference']
+    assert f'nodes.plant.out_dir:={tmp_path / "o"}' in cmds['plant']
+    assert any(a.startswith('reference.scenario:=') and a.endswith('case2.yaml')
+               for a in cmds['reference'])
+    # one effective file: the partial --config and the -p values, integers as floats
+    from paduav_control.core.params import load_params
+    eff = load_params(params)
+    assert eff.gains.k_p == 1.0 and eff.gains.k_v == 2.0
+    assert eff.raw['nodes']['controller'] == 'baseline'
+    assert eff.raw['disturbance'] == load_params().raw['disturbance']   # from paduav.yaml
+    assert 'k_p: 1.0' in (tmp_path / 'o' / 'params.yaml').read_text()
 
 
-def test_composed_ideal_and_recording_options():
-    cmds = stack.process_commands(_opts('--composed', '--ideal', '--executor', 'events',
-                                        '--record', '/tmp/bag'), python='py')
+def test_composed_ideal_and_recording_options(opts, tmp_path):
+    bag = str(tmp_path / 'bag')
+    cmds = stack.process_commands(opts('--composed', '--ideal', '--executor', 'events',
+                                       '--record', bag), python='py')
     assert len(cmds) == 1 and cmds[0][0] == 'composed'
     argv = cmds[0][1]
     assert argv[2:4] == ['paduav_sim.plant_node', '--composed'] and 'events' in argv
     assert '--record' in argv and 'nodes.plant.ideal:=true' in argv
     for key in stack.DELAY_KEYS:
         assert f'delays.{key}:=0.0' in argv
-    procs = dict(stack.process_commands(_opts('--record', '/tmp/bag'), python='py'))
+    procs = dict(stack.process_commands(opts('--record', bag), python='py'))
     assert 'recorder' in procs and '--bag' in procs['recorder']
 
 
@@ -55,13 +73,13 @@ def _child(code, sleep=0.0):
 
 def test_supervisor_forwards_logs_and_returns_the_main_exit_code():
     out = io.StringIO()
-    sup = stack.Supervisor([('plant', _child(1, 0.5)), ('other', _child(0, 30))], out=out)
+    sup = stack.Supervisor([('plant', _child(3, 0.5)), ('other', _child(0, 30))], out=out)
     sup.start()
-    assert sup.wait(main='plant') == 1
+    assert sup.wait(main='plant') == 3
     assert all(p.poll() is not None for p in sup.procs.values())
     text = out.getvalue()
     assert '[plant] hello' in text and '[other] hello' in text
-    assert 'plant finished with exit code 1' in text
+    assert 'plant finished with exit code 3' in text
 
 
 def test_supervisor_reports_a_dead_process_and_stops_the_rest():

@@ -41,22 +41,21 @@ import sys
 import time
 
 import numpy as np
-import yaml
 
 from paduav_control import cli
-from paduav_control.core import reference as refgen, so3
+from paduav_control.core import so3
 from paduav_control.core.errors import InvalidInput, NumericalError
-from paduav_control.core.params import (
-    default_config_path,
-    load_tree,
-    PaduavParams,
-    params_from_tree,
-    parse_override,
-    read_parameter_file,
-    validate_params,
-    write_parameter_file,
+from paduav_control.core.params import PaduavParams, params_from_tree, write_parameter_file
+from paduav_control.core.scenarios import (  # noqa: F401 - the campaign API is re-exported
+    build,
+    find_scenario,
+    load_scenario,
+    parameter_layers,
+    scenario_dir,
+    ScenarioDoc,
+    validate_scenario,
 )
-from paduav_control.core.schema import ConfigError, merge, SCENARIO_SCHEMA, validate
+from paduav_control.core.schema import ConfigError
 from paduav_control.core.types import BodyState
 
 from .world import plant_model, PlantModel, SimWorld
@@ -70,85 +69,6 @@ COLUMNS = (
     'theta_ref', 'psi_ref', 'F_x', 'F_y', 'F_z', 'taub_x', 'taub_y', 'taub_z',
     'att_err', 'x_axis_err', 'pos_err', 'valid',
 )
-
-
-def scenario_dir():
-    """Directory of the scenario YAML files: $PADUAV_SCENARIOS, the share dir, or the repo."""
-    env = os.environ.get('PADUAV_SCENARIOS')
-    if env:
-        return env
-    try:
-        return os.path.join(os.path.dirname(default_config_path()), 'scenarios')
-    except Exception:  # noqa: BLE001 - fall back to the repository layout
-        here = os.path.dirname(os.path.abspath(__file__))
-        return os.path.abspath(os.path.join(here, '..', '..', '..', 'config', 'scenarios'))
-
-
-def find_scenario(name_or_path, directory=None):
-    """Path of a scenario: an existing file, or ``<directory>/<name>.yaml``."""
-    if os.path.isfile(name_or_path):
-        return name_or_path
-    directory = directory or scenario_dir()
-    path = os.path.join(directory, f'{name_or_path}.yaml')
-    if os.path.isfile(path):
-        return path
-    try:
-        names = sorted(os.path.splitext(f)[0] for f in os.listdir(directory)
-                       if f.endswith('.yaml'))
-    except OSError:
-        names = []
-    from paduav_control.core.schema import nearest
-    near = nearest(name_or_path, names)
-    raise ConfigError(f'scenario {name_or_path!r} not found (no such file, nor {path})'
-                      + (f'; did you mean {near!r}?' if near else
-                         (f'; available: {", ".join(names)}' if names else '')))
-
-
-class ScenarioDoc(dict):
-    """A scenario mapping as written in its file; ``path`` is the file it came from."""
-
-    path = ''
-
-
-def load_scenario(name_or_path, directory=None):
-    """Read a scenario YAML by name or path into a mapping as written (no check yet).
-
-    The campaign API: edit values at dotted paths of the returned mapping (e.g.
-    ``params.gains.k_p``), then call :func:`resolve` (or :func:`validate_scenario`).
-    """
-    path = find_scenario(name_or_path, directory)
-    try:
-        with open(path, 'r', encoding='utf-8') as stream:
-            doc = yaml.safe_load(stream)
-    except OSError as exc:
-        raise ConfigError(f'{path}: cannot read: {exc.strerror or exc}') from exc
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, 'problem_mark', None)
-        line = f' (line {mark.line + 1})' if mark is not None else ''
-        raise ConfigError(f'{path}: malformed YAML: {getattr(exc, "problem", exc)}{line}') \
-            from exc
-    if not isinstance(doc, dict):
-        raise ConfigError(f'{path}: expected a mapping (name, duration, initial, reference, '
-                          f'...), got {type(doc).__name__}')
-    out = ScenarioDoc(doc)
-    out.path = path
-    return out
-
-
-def validate_scenario(mapping, source=None):
-    """Check a scenario mapping against the schema; returns it normalised (radians, SI).
-
-    Raises
-    ------
-    ConfigError
-        One line naming the file, the full key and what is wrong.
-    """
-    source = source or getattr(mapping, 'path', '') or 'scenario'
-    spec = validate(mapping, SCENARIO_SCHEMA, source)
-    if spec.get('name') is None:
-        base = getattr(mapping, 'path', '') or source
-        spec['name'] = os.path.splitext(os.path.basename(base))[0] or 'scenario'
-    return spec
 
 
 @dataclass
@@ -185,49 +105,11 @@ def resolve(mapping, source=None, params=None, config=None, overrides=(), merge_
         Merge the scenario's ``params:`` (False when ``params`` already includes it).
     """
     source = source or getattr(mapping, 'path', '') or 'scenario'
-    spec = validate_scenario(mapping, source)
-    scen_params = spec.get('params') if merge_params else None
-    if params is None:
-        tree = load_tree(config, overrides, scen_params)
-    else:
-        from paduav_control.core.params import apply_overrides
-        tree = apply_overrides(merge(params.raw, scen_params or {}), overrides)
-    try:
-        model = params_from_tree(tree)
-    except ConfigError as exc:
-        raise ConfigError(f'{source}: params: {exc}') from exc
-    base_dir = os.path.dirname(os.path.abspath(getattr(mapping, 'path', '') or source))
-    try:
-        traj = refgen.from_config(spec['reference'], base_dir)
-    except refgen.ReferenceError as exc:
-        raise ConfigError(f'{source}: {exc}') from exc
-    scn = Scenario(name=spec['name'], path=getattr(mapping, 'path', '') or source,
-                   duration=spec['duration'], initial=initial_state(spec), reference=traj,
-                   params=model, plant=plant_model(model, spec.get('plant')),
-                   events=list(spec.get('events') or []), spec=spec)
-    check_hinge_range(scn, source)
-    return scn
-
-
-def check_hinge_range(scn, source):
-    """Refuse a pitch reference the controller's hinge range cannot follow.
-
-    With level subplanes the joints turn opposite to the body pitch (beta_i = -theta), so a
-    reference whose -theta leaves ``hinge.range_deg`` needs a joint past its stop. A
-    continuous joint (``range_deg: null``) allows any pitch, several turns included.
-    """
-    rng = scn.params.raw['hinge']['range']
-    if rng is None:
-        return
-    ts = np.arange(0.0, scn.duration + 1e-9, 0.01)
-    theta = np.array([scn.reference.pitch(t)[0] for t in ts])
-    lo, hi = float(-np.max(theta)), float(-np.min(theta))
-    if lo < rng[0] or hi > rng[1]:
-        raise ConfigError(
-            f'{source}: reference: the pitch spans [{math.degrees(-hi):.1f}, '
-            f'{math.degrees(-lo):.1f}] deg, so the joints (beta = -pitch) would leave the hinge '
-            f'range hinge.range_deg [{math.degrees(rng[0]):.1f}, {math.degrees(rng[1]):.1f}]; '
-            'widen it in params: (null: a continuous joint)')
+    spec, model, traj = build(mapping, params, config, overrides, merge_params, source)
+    return Scenario(name=spec['name'], path=getattr(mapping, 'path', '') or source,
+                    duration=spec['duration'], initial=initial_state(spec), reference=traj,
+                    params=model, plant=plant_model(model, spec.get('plant')),
+                    events=list(spec.get('events') or []), spec=spec)
 
 
 def initial_state(scn):
@@ -495,25 +377,6 @@ def build_parser():
     ap.add_argument('--out', default=None,
                     help='output directory (default: out/<scenario>-<controller>)')
     return ap
-
-
-def parameter_layers(config, ros_overrides, source='--ros-args'):
-    """The parameter tree from ``--config`` and ``--ros-args`` (``--params-file``, ``-p``).
-
-    Files are merged in order over ``config/paduav.yaml``, then the ``-p`` values; every layer
-    is validated like the parameter file (partial).
-    """
-    tree = load_tree(config)
-    overrides = []
-    for kind, text in ros_overrides:
-        if kind == 'file':
-            tree = merge(tree, validate_params(read_parameter_file(text), text, partial=True))
-        else:
-            overrides.append(parse_override(text, f'{source} -p'))
-    if overrides:
-        from paduav_control.core.params import apply_overrides
-        tree = apply_overrides(tree, overrides, f'{source} -p')
-    return tree
 
 
 def prepare(args, ros_overrides):

@@ -144,13 +144,7 @@ def read_parameter_file(path):
     ParamsError
         On a missing file, malformed YAML or a file that is not a parameter file.
     """
-    try:
-        with open(path, 'r', encoding='utf-8') as stream:
-            doc = yaml.safe_load(stream)
-    except OSError as exc:
-        raise ParamsError(f'{path}: cannot read: {exc.strerror or exc}') from exc
-    except yaml.YAMLError as exc:
-        raise ParamsError(f'{path}: malformed YAML: {_yaml_reason(exc)}') from exc
+    doc = read_yaml(path)
     if not isinstance(doc, dict):
         raise ParamsError(f'{path}: expected a ROS 2 parameter file (/**: ros__parameters: '
                           '{...}), got no mapping')
@@ -166,6 +160,17 @@ def read_parameter_file(path):
             raise ParamsError(f'{path}: {node}.ros__parameters must be a mapping')
         merged = merge(merged, params)
     return merged
+
+
+def read_yaml(path):
+    """The YAML document of ``path``; a missing file or malformed YAML is one-line ParamsError."""
+    try:
+        with open(path, 'r', encoding='utf-8') as stream:
+            return yaml.safe_load(stream)
+    except OSError as exc:
+        raise ParamsError(f'{path}: cannot read: {exc.strerror or exc}') from exc
+    except yaml.YAMLError as exc:
+        raise ParamsError(f'{path}: malformed YAML: {_yaml_reason(exc)}') from exc
 
 
 def _yaml_reason(exc):
@@ -199,7 +204,7 @@ def default_tree():
     return _DEFAULT[path]
 
 
-def parse_override(text, source='-p'):
+def parse_override(text, source='--ros-args -p'):
     """``NAME:=VALUE`` (the ROS habit) -> (name as written, value parsed as YAML)."""
     if ':=' not in text:
         raise ParamsError(f'{source} {text}: expected NAME:=VALUE')
@@ -211,7 +216,7 @@ def parse_override(text, source='-p'):
     return name.strip(), value
 
 
-def apply_overrides(tree, overrides, source='-p'):
+def apply_overrides(tree, overrides, source='--ros-args -p'):
     """Set validated ``(dotted name as written, value)`` pairs in a copy of ``tree``."""
     out = copy.deepcopy(tree)
     for name, value in overrides:

@@ -376,9 +376,9 @@ GAINS = {
 }
 
 HINGE = {
-    'range': Key(VEC, 'rad', 'mechanical range [beta_min, beta_max] of each passive joint; '
-                 'null: a continuous joint (no stop)', -4.0 * math.pi, 4.0 * math.pi,
-                 length=2, deg=True, nullable=True),
+    'range': Key(VEC, 'rad', 'mechanical range [beta_min, beta_max] of each passive joint '
+                 '(up to 10 turns each way: a wide range is a continuous joint)',
+                 -20.0 * math.pi, 20.0 * math.pi, length=2, deg=True),
     'stop_stiffness': _nonneg('N m/rad', 'stiffness of the end stop (penalty spring beyond '
                               'the range)'),
     'stop_damping': _nonneg('N m s/rad', 'damping of the end stop while in contact'),

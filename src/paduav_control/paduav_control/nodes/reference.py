@@ -6,20 +6,19 @@ that tick, so that the lockstep controllers find a reference with the stamp of e
 Sources (parameter ``reference.source``):
 
 - ``scenario``: the ``reference:`` mapping of a scenario YAML (``reference.scenario``: a name in
-  ``config/scenarios`` / ``config`` or a path), sampled by
-  :func:`paduav_control.core.reference.from_config` (hold, case 1 pitch ramp, case 2 circle);
+  ``config/scenarios`` or a path), validated by the scenario schema of every runner
+  (:mod:`paduav_control.core.scenarios`) and sampled by
+  :func:`paduav_control.core.reference.from_config` (segments, waypoints, CSV, circle...);
 - ``hold``: hover at ``reference.hold_position`` with ``reference.hold_pitch`` / ``hold_yaw``;
 - ``relay``: the newest message on ``/paduav/reference_in`` (a user's planner), re-stamped with
   the clock tick; before the first one the hold reference is published.
 """
 
-import os
-
 from rosgraph_msgs.msg import Clock as ClockMsg
-import yaml
 
 from paduav_control.core import reference as core_reference
-from paduav_control.core.params import convert_degrees, default_config_path, ParamsError
+from paduav_control.core.scenarios import build, load_scenario
+from paduav_control.core.schema import ConfigError
 from paduav_control.nodes.base_node import PaduavNode
 from paduav_control.nodes.conversions import msg_to_reference, reference_to_msg
 from paduav_control.nodes.executors import run_single
@@ -29,32 +28,13 @@ from paduav_control.nodes.topics import data_qos, TOPICS
 from paduav_msgs.msg import FlatReference as FlatReferenceMsg
 
 
-def find_scenario(name):
-    """Path of scenario ``name``: an existing path, or ``<config>/[scenarios/]<name>.yaml``."""
-    if os.path.isfile(name):
-        return name
-    base = os.path.dirname(default_config_path())
-    for cand in (os.path.join(base, 'scenarios', f'{name}.yaml'),
-                 os.path.join(base, f'{name}.yaml'),
-                 os.path.join(base, 'scenarios', name), os.path.join(base, name)):
-        if os.path.isfile(cand):
-            return cand
-    raise ParamsError(f'reference.scenario: no scenario {name!r} (looked in {base})')
+def scenario_trajectory(name):
+    """The validated reference of scenario ``name`` (a name or a path) as a FlatTrajectory.
 
-
-def load_scenario(name):
-    """Read a scenario YAML (plain mapping or ROS parameter file) as a dict in radians."""
-    path = find_scenario(name)
-    with open(path, 'r', encoding='utf-8') as stream:
-        doc = yaml.safe_load(stream) or {}
-    if isinstance(doc, dict) and len(doc) == 1:
-        body = next(iter(doc.values()))
-        if isinstance(body, dict) and 'ros__parameters' in body:
-            doc = body['ros__parameters']
-    if not isinstance(doc, dict):
-        raise ParamsError(f'{path}: expected a mapping')
-    doc = convert_degrees(doc)
-    return doc.get('scenario', doc) if isinstance(doc.get('scenario'), dict) else doc
+    The hinge-range check of the runners is theirs (they know the effective parameters).
+    """
+    _, _, traj = build(load_scenario(name), check_hinge=False)
+    return traj
 
 
 SPECS = [
@@ -90,8 +70,8 @@ class ReferenceNode(PaduavNode):
         if name is not None and self.has_parameter('reference.source') and \
                 values.get('reference.source', self.p('reference.source')) == 'scenario':
             try:
-                core_reference.from_config(load_scenario(name).get('reference', {}))
-            except (ParamsError, ValueError, KeyError, OSError) as exc:
+                scenario_trajectory(name)
+            except ConfigError as exc:
                 return f'reference.scenario: {exc}'
         return None
 
@@ -100,8 +80,7 @@ class ReferenceNode(PaduavNode):
                                    self.p('reference.hold_pitch'), self.p('reference.hold_yaw'))
         self._hold = hold
         if self.p('reference.source') == 'scenario':
-            cfg = load_scenario(self.p('reference.scenario'))
-            self._trajectory = core_reference.from_config(cfg.get('reference', {}))
+            self._trajectory = scenario_trajectory(self.p('reference.scenario'))
         else:
             self._trajectory = hold
 

@@ -6,7 +6,16 @@ Usage::
           [--ideal] [--mode lockstep|realtime] [--out DIR] [--composed]
           [--executor single|events] [--record BAG [--bag-storage mcap|sqlite3]]
           [--config PATH] [--domain-id N] [--no-plots] [--command-timeout S]
-    stack --from-bag BAG --out DIR       # trajectory.csv, summary.json and plots from a bag
+          [--ros-args -p NAME:=VALUE ... --params-file FILE ... -r FROM:=TO ...]
+    stack --from-bag BAG [--out DIR]     # trajectory.csv, summary.json and plots from a bag
+
+Configuration: ``config/paduav.yaml`` with, merged over it in this order and each validated
+like the file (``paduav_control.core.schema``), ``--config`` (a partial file), the
+``--params-file`` files and the ``-p NAME:=VALUE`` overrides after ``--ros-args``, then the
+scenario's own ``params:`` block, then the ``-p`` values again (the command line wins). The
+stack checks the scenario and the parameters before it starts anything, writes the effective
+parameters to ``DIR/params.yaml`` and gives every node that one file (``--params-file``);
+other ROS arguments (``-r`` remaps, ``--log-level``) are passed to every node.
 
 Each node runs as its own process (``python -m paduav_control.nodes.<node>`` and
 ``python -m paduav_sim.plant_node``, with ``--ros-args --params-file config/paduav.yaml``), or all
@@ -17,8 +26,12 @@ line with a ``[name]`` prefix. The run ends when the plant has simulated the dur
 Ctrl-C (SIGINT) or SIGTERM stops every process cleanly (SIGINT, then SIGTERM, then SIGKILL after
 grace periods); when a process dies, its exit code is reported and the rest are stopped.
 
-Exit code: the plant's (0 done, 1 diverged, 3 aborted after command timeouts), 2 when another
-process died, 130 on Ctrl-C.
+Outputs go to ``DIR`` = ``--out`` or ``out/<scenario>-<controller>``; the previous outputs
+there are removed first; at the end the stack says where it wrote and prints the summary
+metrics.
+
+Exit code (``paduav_control.cli``): 0 done, 2 a user error (one line, nothing started), 3 the
+run diverged, 4 aborted after command timeouts, 5 another process died, 130 on Ctrl-C.
 """
 
 import argparse
@@ -28,6 +41,9 @@ import subprocess
 import sys
 import threading
 import time
+
+from paduav_control import cli
+from paduav_control.core.schema import ConfigError
 
 NODE_MODULES = (
     # (process name, module, extra ROS arguments)
@@ -41,42 +57,57 @@ NODE_MODULES = (
 )
 DELAY_KEYS = ('position', 'velocity', 'attitude', 'angular_velocity', 'joint_angle',
               'joint_rate')
-EXIT_NODE_DIED = 2
+EXIT_NODE_DIED = cli.EXIT_NODE_DIED
 RECORDER_DRAIN_WAIT = 15.0  # s (wall): the recorder's own drain, at most 10 s, plus margin
-EXIT_INTERRUPTED = 130
+EXIT_INTERRUPTED = cli.EXIT_INTERRUPTED
 
 
 def build_parser():
-    """The command-line parser of ``stack``."""
-    ap = argparse.ArgumentParser(prog='stack', description=__doc__.split('\n\n')[0])
+    """The command-line parser of ``stack`` (a bad option is one line, exit 2)."""
+    ap = cli.Parser(prog='stack', description=__doc__.split('\n\n')[0])
     ap.add_argument('--scenario', default='case1', help='name in config/scenarios or a path')
-    ap.add_argument('--controller', default='singularity_free',
-                    choices=('singularity_free', 'baseline'))
-    ap.add_argument('--duration', type=float, default=None,
+    ap.add_argument('--controller', default=None, choices=('singularity_free', 'baseline'),
+                    help='default: nodes.controller of the configuration')
+    ap.add_argument('--duration', type=cli.positive_seconds, default=None,
                     help="simulated time [s] (default: the scenario's)")
-    ap.add_argument('--seed', type=int, default=0)
+    ap.add_argument('--seed', type=cli.seed, default=0)
     ap.add_argument('--ideal', action='store_true',
                     help='no noise, delays, disturbance or rotor lag')
-    ap.add_argument('--mode', default='lockstep', choices=('lockstep', 'realtime'))
-    ap.add_argument('--out', default=None, help='output directory (trajectory.csv, ...)')
+    ap.add_argument('--mode', default=None, choices=('lockstep', 'realtime'),
+                    help='default: nodes.plant.mode of the configuration')
+    ap.add_argument('--out', default=None,
+                    help='output directory (default: out/<scenario>-<controller>)')
     ap.add_argument('--no-plots', action='store_true')
     ap.add_argument('--composed', action='store_true',
                     help='all nodes in one process and one executor')
     ap.add_argument('--executor', default=None, choices=('single', 'events'),
-                    help='default: stack.executor of the configuration (single)')
+                    help='default: stack.executor of the configuration')
     ap.add_argument('--record', default=None, metavar='BAG', help='record a rosbag2 bag')
     ap.add_argument('--bag-storage', default=None, choices=('mcap', 'sqlite3'),
-                    help='default: recording.storage of the configuration (mcap)')
+                    help='default: recording.storage of the configuration')
     ap.add_argument('--from-bag', default=None, metavar='BAG',
                     help='only make trajectory.csv, summary.json and plots from a bag')
-    ap.add_argument('--config', default=None, help='stack YAML (default: config/paduav.yaml)')
-    ap.add_argument('--domain-id', type=int, default=None, help='ROS_DOMAIN_ID for the run')
-    ap.add_argument('--command-timeout', type=float, default=None,
-                    help='lockstep: wall seconds to wait for a command [s]')
+    ap.add_argument('--config', default=None,
+                    help='a (partial) parameter file merged over config/paduav.yaml')
+    ap.add_argument('--domain-id', type=_domain_id, default=None,
+                    help='ROS_DOMAIN_ID for the run')
+    ap.add_argument('--command-timeout', type=cli.positive_seconds, default=None,
+                    help='lockstep: wall seconds to wait for a command [s] '
+                         '(default: nodes.plant.command_timeout)')
     ap.add_argument('--ros-arg', action='append', default=[], metavar='ARG',
-                    help='extra --ros-args argument for every node (repeatable), '
-                         'e.g. --ros-arg=-p --ros-arg=gains.k_p:=1.5')
+                    help='one argument for after --ros-args (repeatable), e.g. '
+                         '--ros-arg=-p --ros-arg=gains.k_p:=1.5')
     return ap
+
+
+def _domain_id(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected an integer, got {text!r}')
+    if not 0 <= value <= 232:
+        raise argparse.ArgumentTypeError(f'must be in [0, 232], got {text}')
+    return value
 
 
 def _config_path(path):
@@ -86,30 +117,70 @@ def _config_path(path):
     return default_config_path()
 
 
+def configure(opts, ros_args):
+    """Validate everything before a process starts; fill ``opts`` from the configuration.
+
+    ``ros_args``: the arguments after ``--ros-args``. Sets ``opts.tree`` (the effective,
+    validated parameter tree), ``scenario_path``, ``scenario_name``, ``controller``, ``mode``,
+    ``executor``, ``bag_storage``, ``stop_grace``, ``out`` (prepared: old outputs removed),
+    ``params_file`` and ``passthrough`` (ROS arguments for every node). Raises
+    :class:`~paduav_control.core.schema.ConfigError` or :class:`cli.UserError`.
+    """
+    from paduav_control.core.params import params_from_tree, parse_override, write_parameter_file
+    from paduav_control.core.scenarios import build, load_scenario, parameter_layers
+    _, overrides, other = cli.split_ros_args(['--ros-args'] + list(ros_args))
+    base = parameter_layers(opts.config, [o for o in overrides if o[0] == 'file'])
+    values = [parse_override(text, '--ros-args -p') for kind, text in overrides
+              if kind == 'param']
+    mapping = load_scenario(opts.scenario)
+    spec, model, _ = build(mapping, params=params_from_tree(base), overrides=values)
+    tree = model.raw
+    opts.scenario_path = os.path.abspath(mapping.path)
+    opts.scenario_name = spec['name']
+    opts.controller = opts.controller or tree['nodes']['controller']
+    opts.mode = opts.mode or tree['nodes']['plant']['mode']
+    opts.executor = opts.executor or tree['stack']['executor']
+    opts.bag_storage = opts.bag_storage or tree['recording']['storage']
+    opts.stop_grace = float(tree['stack']['stop_grace'])
+    tree['nodes']['controller'] = opts.controller
+    tree['nodes']['plant']['mode'] = opts.mode
+    if opts.command_timeout is not None:
+        tree['nodes']['plant']['command_timeout'] = float(opts.command_timeout)
+    if opts.record and os.path.exists(opts.record):
+        raise cli.UserError(f'--record {opts.record}: exists; remove it or choose another path')
+    opts.tree = tree
+    opts.passthrough = other
+    opts.out = cli.prepare_out_dir(opts.out or cli.default_out_dir(opts.scenario_name,
+                                                                   opts.controller))
+    opts.params_file = os.path.join(opts.out, 'params.yaml')
+    write_parameter_file(tree, opts.params_file,
+                         f'effective parameters of stack --scenario {opts.scenario_name} '
+                         f'--controller {opts.controller}')
+    return opts
+
+
 def common_ros_args(opts):
-    """``--ros-args`` shared by every node (parameter file, mode, controller, delays)."""
-    args = ['--params-file', _config_path(opts.config), '-p', 'use_sim_time:=true',
-            '-p', f'nodes.controller:={opts.controller}']
+    """``--ros-args`` shared by every node (the effective parameter file, delays, remaps)."""
+    params = getattr(opts, 'params_file', None) or _config_path(opts.config)
+    args = ['--params-file', params, '-p', 'use_sim_time:=true']
     if opts.ideal:
         for key in DELAY_KEYS:
             args += ['-p', f'delays.{key}:=0.0']
-    return args + list(opts.ros_arg)
+    return args + list(getattr(opts, 'passthrough', []))
 
 
 def plant_ros_args(opts):
     """``-p`` arguments of the plant and the reference node (scenario, seed, outputs)."""
     duration = -1.0 if opts.duration is None else float(opts.duration)
-    args = ['-p', f'nodes.plant.scenario:={opts.scenario}',
-            '-p', f'reference.scenario:={opts.scenario}',
+    scenario = getattr(opts, 'scenario_path', None) or opts.scenario
+    args = ['-p', f'nodes.plant.scenario:={scenario}',
+            '-p', f'reference.scenario:={scenario}',
             '-p', f'nodes.plant.seed:={int(opts.seed)}',
             '-p', f'nodes.plant.duration:={duration!r}',
-            '-p', f'nodes.plant.mode:={opts.mode}',
             '-p', f'nodes.plant.ideal:={"true" if opts.ideal else "false"}',
             '-p', f'nodes.plant.plots:={"false" if opts.no_plots else "true"}']
     if opts.out:
         args += ['-p', f'nodes.plant.out_dir:={os.path.abspath(opts.out)}']
-    if opts.command_timeout is not None:
-        args += ['-p', f'nodes.plant.command_timeout:={float(opts.command_timeout)!r}']
     if opts.record:
         args += ['-p', 'nodes.plant.extra_subscribers:=1']  # the recorder misses nothing
     return args
@@ -118,8 +189,8 @@ def plant_ros_args(opts):
 def process_commands(opts, python=None):
     """``[(name, argv)]`` of every process of the run."""
     python = python or sys.executable
-    if opts.executor is None or opts.bag_storage is None or not hasattr(opts, 'stop_grace'):
-        apply_config_defaults(opts)
+    if not hasattr(opts, 'tree'):
+        configure(opts, opts.ros_arg)
     common = common_ros_args(opts)
     plant = plant_ros_args(opts)
     if opts.composed:
@@ -255,30 +326,14 @@ class Supervisor:
             pass
 
 
-def apply_config_defaults(opts):
-    """Fill options left unset from the ``stack:`` and ``recording:`` sections."""
-    try:
-        from paduav_control.core.params import read_parameter_tree
-        tree = read_parameter_tree(_config_path(opts.config))
-    except Exception:  # noqa: BLE001 - the nodes report a broken configuration themselves
-        tree = {}
-    stack_cfg = tree.get('stack') or {}
-    rec_cfg = tree.get('recording') or {}
-    if opts.executor is None:
-        opts.executor = stack_cfg.get('executor', 'single')
-    if opts.bag_storage is None:
-        opts.bag_storage = rec_cfg.get('storage', 'mcap')
-    opts.stop_grace = float(stack_cfg.get('stop_grace', 8.0))
-    return opts
-
-
 def run(opts, out=None):
-    """Run the stack described by parsed options; returns the exit code."""
+    """Run the stack described by parsed, configured options; returns the exit code."""
     env = dict(os.environ)
     env['PYTHONUNBUFFERED'] = '1'
     if opts.domain_id is not None:
         env['ROS_DOMAIN_ID'] = str(int(opts.domain_id))
-    apply_config_defaults(opts)
+    if not hasattr(opts, 'tree'):
+        configure(opts, opts.ros_arg)
     sup = Supervisor(process_commands(opts), env=env, out=out, grace=opts.stop_grace)
     old = {s: signal.signal(s, sup.request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
@@ -289,27 +344,44 @@ def run(opts, out=None):
             sup.stop_all()
         for s, handler in old.items():
             signal.signal(s, handler)
-    if opts.out and os.path.isfile(os.path.join(opts.out, 'summary.json')):
-        sup.log(f'outputs in {opts.out}')
+    summary = cli.read_summary(opts.out)
+    if summary is not None:
+        cli.report(opts.out, summary, stream=out or sys.stdout, prefix='[stack] ')
+    else:
+        sup.log(f'no summary.json in {opts.out}: the plant wrote no outputs')
     if opts.record:
         sup.log(f'bag in {opts.record}')
     return code
 
 
+def from_bag(opts):
+    """``--from-bag``: the scenario outputs of a recorded bag (checked first)."""
+    if not os.path.exists(opts.from_bag):
+        raise cli.UserError(f'--from-bag {opts.from_bag}: no such bag')
+    from paduav_control.core.scenarios import build, load_scenario
+    spec, model, _ = build(load_scenario(opts.scenario), config=opts.config)
+    controller = opts.controller or model.raw['nodes']['controller']
+    out_dir = cli.prepare_out_dir(opts.out or cli.default_out_dir(spec['name'], controller))
+    argv = [sys.executable, '-m', 'paduav_sim.plant_node', '--from-bag', opts.from_bag,
+            '--out', out_dir, '--scenario', opts.scenario, '--controller', controller,
+            '--config', _config_path(opts.config)]
+    return subprocess.call(argv + (['--no-plots'] if opts.no_plots else []))
+
+
 def main(args=None):
-    """Entry point of ``stack``."""
-    from rclpy.utilities import remove_ros_args
-    argv = remove_ros_args(sys.argv if args is None else args)[1:] if args is None \
-        else list(args)
-    opts = build_parser().parse_args(argv)
-    if opts.from_bag:
-        if not opts.out:
-            print('stack: --from-bag needs --out DIR', file=sys.stderr)
-            return 2
-        argv = [sys.executable, '-m', 'paduav_sim.plant_node', '--from-bag', opts.from_bag,
-                '--out', opts.out, '--scenario', opts.scenario, '--controller',
-                opts.controller, '--config', _config_path(opts.config)]
-        return subprocess.call(argv + (['--no-plots'] if opts.no_plots else []))
+    """Entry point of ``stack``; returns the exit code (see the module docstring)."""
+    argv = list(sys.argv[1:] if args is None else args)
+    try:
+        own, _, _ = cli.split_ros_args(argv)
+        ros_args = argv[len(own) + 1:] if len(own) < len(argv) else []
+        opts = build_parser().parse_args(own)
+        ros_args = list(opts.ros_arg) + ros_args
+        if opts.from_bag:
+            return from_bag(opts)
+        configure(opts, ros_args)
+    except (ConfigError, cli.UserError) as exc:
+        print(f'stack: error: {exc}', file=sys.stderr)
+        return cli.EXIT_USER
     return run(opts)
 
 
