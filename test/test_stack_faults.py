@@ -49,7 +49,7 @@ def test_killed_node_is_detected_by_the_plant_and_state_goes_stale(tmp_path):
         # THEN the plant reports the missing command, counts it and aborts the run
         code = procs['plant'].wait(60)
         plant_log = procs['plant'].text
-        assert code == 3, plant_log[-3000:]
+        assert code == 4, plant_log[-3000:]      # aborted (paduav_control.cli.EXIT_ABORTED)
         assert 'no command from subplane 1' in plant_log
         assert 'run aborted: 3 consecutive command timeouts' in plant_log
         summary, table = read_outputs(out)
@@ -87,7 +87,7 @@ def test_stack_runner_reports_a_dead_process_and_stops_all(tmp_path):
         import os
         os.kill(pids['joint_tracker2'], signal.SIGKILL)
         code = stack.wait(60)
-        assert code == 2, stack.text[-3000:]
+        assert code == 5, stack.text[-3000:]     # a node died (cli.EXIT_NODE_DIED)
         assert 'joint_tracker2 died with exit code -9' in stack.text
         for name, pid in pids.items():
             assert not pid_alive(pid), name

@@ -13,7 +13,8 @@ ROS-free. Exit codes (``docs/scenarios.md``):
 ====  ===========================================================================
 
 Outputs go to ``out/<scenario>-<controller>`` unless ``--out`` is given; before a run the
-previous outputs there (``trajectory.csv``, ``summary.json``, ``params.yaml``, ``*.png``) are
+previous outputs there (``trajectory.csv``, ``summary.json``, ``params.yaml``,
+``scenario.yaml``, ``*.png``) are
 removed, and at the end the run says where it wrote and prints its summary metrics.
 Parameter overrides use the ROS habit after the runner's own arguments:
 ``--ros-args -p NAME:=VALUE`` (or ``--param``), validated like the parameter file.
@@ -34,7 +35,7 @@ EXIT_ABORTED = 4
 EXIT_NODE_DIED = 5
 EXIT_INTERRUPTED = 130
 
-OUTPUT_FILES = ('trajectory.csv', 'summary.json', 'params.yaml')
+OUTPUT_FILES = ('trajectory.csv', 'summary.json', 'params.yaml', 'scenario.yaml')
 SUMMARY_KEYS = ('scenario', 'controller', 'seed', 'duration_simulated', 'diverged',
                 'diverged_at', 'rms_position_error', 'max_position_error',
                 'final_x_axis_error_deg', 'final_attitude_error_deg', 'min_thrust', 'max_thrust',

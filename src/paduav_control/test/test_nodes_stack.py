@@ -40,8 +40,12 @@ def test_separate_processes_one_per_node_with_the_shared_configuration(opts, tmp
     assert 'subplane:=1' in cmds['joint_tracker1'] and 'subplane:=2' in cmds['joint_tracker2']
     assert 'nodes.plant.seed:=4' in cmds['plant']
     assert f'nodes.plant.out_dir:={tmp_path / "o"}' in cmds['plant']
-    assert any(a.startswith('reference.scenario:=') and a.endswith('case2.yaml')
-               for a in cmds['reference'])
+    run_scenario = tmp_path / 'o' / 'scenario.yaml'
+    assert f'reference.scenario:={run_scenario}' in cmds['reference']
+    assert f'nodes.plant.scenario:={run_scenario}' in cmds['plant']
+    from paduav_control.core.scenarios import load_scenario
+    flown = load_scenario(str(run_scenario))
+    assert flown['name'] == 'case2' and 'params' not in flown
     # one effective file: the partial --config and the -p values, integers as floats
     from paduav_control.core.params import load_params
     eff = load_params(params)

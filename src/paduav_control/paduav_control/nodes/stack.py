@@ -135,7 +135,6 @@ def configure(opts, ros_args):
     mapping = load_scenario(opts.scenario)
     spec, model, _ = build(mapping, params=params_from_tree(base), overrides=values)
     tree = model.raw
-    opts.scenario_path = os.path.abspath(mapping.path)
     opts.scenario_name = spec['name']
     opts.controller = opts.controller or tree['nodes']['controller']
     opts.mode = opts.mode or tree['nodes']['plant']['mode']
@@ -156,7 +155,31 @@ def configure(opts, ros_args):
     write_parameter_file(tree, opts.params_file,
                          f'effective parameters of stack --scenario {opts.scenario_name} '
                          f'--controller {opts.controller}')
+    opts.scenario_path = write_run_scenario(mapping, spec['name'], opts.out)
     return opts
+
+
+def write_run_scenario(mapping, name, out_dir):
+    """Write the scenario the nodes fly to ``out_dir/scenario.yaml``; returns its path.
+
+    It is the file as written without its ``params:`` block, which is merged into
+    ``params.yaml`` already (so that a ``-p`` override of the same key stays the one every node
+    sees), with its name and a CSV reference's path made absolute.
+    """
+    import yaml
+    doc = {k: v for k, v in mapping.items() if k != 'params'}
+    doc['name'] = name
+    csv = doc.get('reference', {}).get('csv') if isinstance(doc.get('reference'), dict) \
+        else None
+    if isinstance(csv, dict) and not os.path.isabs(csv.get('file', '/')):
+        doc['reference'] = dict(doc['reference'], csv=dict(csv, file=os.path.join(
+            os.path.dirname(os.path.abspath(mapping.path)), csv['file'])))
+    path = os.path.join(out_dir, 'scenario.yaml')
+    with open(path, 'w', encoding='utf-8') as stream:
+        stream.write(f'# the scenario of this run ({mapping.path}); its params: are in '
+                     'params.yaml\n')
+        yaml.safe_dump(doc, stream, sort_keys=False)
+    return path
 
 
 def common_ros_args(opts):
