@@ -320,3 +320,59 @@ def test_outputs_default_directory_stale_files_and_divergence_exit_3(tmp_path, c
     assert not (out / 'position.png').exists()        # stale plot removed (--no-plots)
     assert (out / 'notes.txt').read_text() == 'mine'  # only the run's own outputs
     assert (out / 'trajectory.csv').exists() and (out / 'params.yaml').exists()
+
+
+# ---- a node started alone checks its parameters against the same schema
+
+
+def _node(args, timeout=60):
+    from stack_support import private_env, require_ros
+    require_ros()
+    return subprocess.run([sys.executable, '-m', 'paduav_control.nodes.position_controller',
+                           '--ros-args'] + args, env=private_env(), capture_output=True,
+                          text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize('args, text', [
+    (['-p', 'gains.k_ksi:=1.0'], 'parameter gains.k_ksi (--params-file or -p): unknown key '
+                                 '(did you mean gains.k_xi?)'),
+    (['-p', 'noise.attitude:=0.1'], 'write noise.attitude_deg'),
+    (['-p', 'delays.position:=-1.0'], 'parameter delays.position: must be >= 0 s'),
+])
+def test_node_alone_refuses_a_bad_parameter_in_one_line(args, text):
+    proc = _node(args)
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert proc.returncode == 2, proc.stderr
+    assert any(text in line for line in lines), proc.stderr
+    assert 'Traceback' not in proc.stderr
+
+
+def test_node_alone_refuses_an_unknown_key_of_its_params_file(tmp_path):
+    bad = tmp_path / 'p.yaml'
+    bad.write_text('/**:\n  ros__parameters:\n    gains: {k_pp: 1.0}\n')
+    proc = _node(['--params-file', str(bad)])
+    assert proc.returncode == 2 and 'did you mean gains.k_p?' in proc.stderr, proc.stderr
+
+
+def test_node_alone_accepts_an_integer_number():
+    """``-p gains.k_p:=1`` (an integer for a number) runs, and the node holds 1.0."""
+    from rcl_interfaces.srv import GetParameters
+    from stack_support import private_env, Probe, Proc, require_ros
+    require_ros()
+    env = private_env()
+    proc = Proc([sys.executable, '-m', 'paduav_control.nodes.position_controller',
+                 '--ros-args', '-p', 'gains.k_p:=1', '-p', 'vehicle.torque_max:=[2, 2, 1]'],
+                env)
+    probe = Probe(env)
+    try:
+        client = probe.node.create_client(GetParameters, '/position_controller/get_parameters')
+        assert client.wait_for_service(timeout_sec=60.0), proc.text
+        future = client.call_async(GetParameters.Request(names=['gains.k_p',
+                                                                'vehicle.torque_max']))
+        assert probe.spin_until(future.done, 30)
+        k_p, torque = future.result().values
+        assert k_p.double_value == 1.0 and list(torque.double_array_value) == [2.0, 2.0, 1.0]
+        assert proc.proc.poll() is None, proc.text
+    finally:
+        probe.close()
+        proc.kill()

@@ -15,7 +15,7 @@ a subscriber, e.g. a recorder). Then:
   within ``nodes.plant.command_timeout`` seconds of wall time, the timeout is logged, counted
   and shown on ``/diagnostics`` and the plant advances with the last valid command (or zero
   thrust and torque, ``nodes.plant.timeout_action``); after
-  ``nodes.plant.max_consecutive_timeouts`` timeouts in a row the run is aborted (exit code 3).
+  ``nodes.plant.max_consecutive_timeouts`` timeouts in a row the run is aborted (exit code 4).
 - realtime (``nodes.plant.mode: realtime``): it advances paced by the wall clock with the newest
   commands; a command older than ``nodes.plant.max_command_age`` (sim time) is stale, counted,
   and replaced by the timeout action.
@@ -39,7 +39,9 @@ import numpy as np
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
-from paduav_control.core.params import convert_degrees, params_from_tree
+from paduav_control import cli
+from paduav_control.core.params import params_from_tree
+from paduav_control.core.schema import PARAMS_SCHEMA, validate
 from paduav_control.core.types import SubplaneCommand
 from paduav_control.nodes.base_node import PaduavNode
 from paduav_control.nodes.conversions import msg_to_reference, msg_to_setpoint, msg_to_wrench
@@ -62,8 +64,8 @@ from .plant_realtime import RealtimePacing
 from .world import SimWorld
 
 DRAIN_TIME = 0.3  # s (wall), wait for the last desired values before writing the outputs
-EXIT_DIVERGED = 1
-EXIT_ABORTED = 3
+EXIT_DIVERGED = cli.EXIT_DIVERGED      # 3
+EXIT_ABORTED = cli.EXIT_ABORTED        # 4
 
 
 class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PaduavNode):
@@ -71,17 +73,22 @@ class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PaduavNode):
 
     def __init__(self, **kwargs):
         super().__init__('plant', vehicle_specs() + world_specs() + PLANT_SPECS, **kwargs)
-        tree = convert_degrees(tree_from_values({
-            **self.values('vehicle.'), **self.values('sim.'), **self.values('delays.'),
-            **self.values('noise.'), **self.values('disturbance.')}))
-        self.params = params_from_tree(tree)
+        # the parameters as written (degrees in _deg keys), checked by the file's schema
+        tree = validate(tree_from_values({
+            **self.values('vehicle.'), **self.values('sim.'), **self.values('hinge.'),
+            **self.values('delays.'), **self.values('noise.'),
+            **self.values('disturbance.')}), PARAMS_SCHEMA, 'plant parameters', partial=True)
         self.mode = self.p('nodes.plant.mode')
         self.seed = int(self.p('nodes.plant.seed'))
         self.ideal = bool(self.p('nodes.plant.ideal'))
-        self.scn = headless.load_scenario(self.p('nodes.plant.scenario'))
+        # the scenario: its params: over these, its plant: (the true vehicle) and its events
+        self.scn = headless.resolve(headless.load_scenario(self.p('nodes.plant.scenario')),
+                                    params=params_from_tree(tree))
+        self.params = self.scn.params
         duration = float(self.p('nodes.plant.duration'))
-        self.duration = float(self.scn.get('duration', 20.0)) if duration < 0.0 else duration
-        self.world = SimWorld(self.params, seed=self.seed, ideal=self.ideal)
+        self.duration = self.scn.duration if duration < 0.0 else duration
+        self.world = SimWorld(self.params, seed=self.seed, ideal=self.ideal,
+                              plant=self.scn.plant, events=self.scn.events)
         self.dt = self.world.control_period
         self.n_steps = int(round(self.duration / self.dt)) if self.duration > 0.0 else None
         self.bound = float(self.world.sim_cfg['divergence_position_error'])
@@ -131,14 +138,14 @@ class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PaduavNode):
                     'commands_applied'):
             self.counters[key] = 0
 
-        self.world.reset(headless.initial_state(self.scn))
+        self.world.reset(self.scn.initial)
         self._prime = self.world.sense()
         clock = steady_clock()
         self._start_timer = self.create_timer(0.05, self._try_start, clock=clock)
         if self.mode == 'lockstep':
             self._watchdog = self.create_timer(0.02, self._check_timeout, clock=clock)
         self.get_logger().info(
-            f'{self.mode} plant: scenario {self.scn.get("name")}, seed {self.seed}, '
+            f'{self.mode} plant: scenario {self.scn.name}, seed {self.seed}, '
             f'{"ideal, " if self.ideal else ""}{self.duration:g} s at '
             f'{1.0 / self.dt:g} Hz control / {1.0 / self.world.h:g} Hz physics '
             f'({self.world.physics_backend})')
@@ -219,7 +226,7 @@ class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PaduavNode):
         self.finish()
 
     def abort(self, reason):
-        """End the run because the graph stopped answering (exit code 3)."""
+        """End the run because the graph stopped answering (exit code 4)."""
         self.aborted, self.abort_reason = True, reason
         self.get_logger().error(f'run aborted: {reason}')
         self.set_status(2, f'aborted: {reason}')
@@ -262,7 +269,7 @@ class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PaduavNode):
 
 
 def main(args=None):
-    """Run the plant node; exit code 1 when diverged, 3 when aborted.
+    """Run the plant node; exit code 3 when diverged, 4 when aborted, 2 on a bad configuration.
 
     ``--composed`` also runs every control node in this process and executor
     (:func:`paduav_control.nodes.composed.factories`; ``--record BAG`` adds the recorder);

@@ -6,11 +6,14 @@ the same outputs from a bag of the stack (``plant_simulator --from-bag``).
 """
 
 import os
+import sys
 import time
 
 import numpy as np
 
+from paduav_control import cli
 from paduav_control.core import so3
+from paduav_control.core.schema import ConfigError
 
 from . import scenario as headless
 from .world import SimWorld
@@ -26,7 +29,7 @@ def build_table(records, refs, setpoints, forces, wrenches, scn):
     refs, setpoints, forces, wrenches : dict stamp ns -> FlatReference, q_d (4,),
         F_ext,d (3,), tau_b (3,), as received on the topics (the last one is held when a stamp
         is missing; forces and torques are NaN then)
-    scn : scenario dict (its reference fills a missing first reference)
+    scn : :class:`paduav_sim.scenario.Scenario` (its reference fills a missing first one)
     """
     rows = []
     last_ref, last_qd = None, np.full(4, np.nan)
@@ -34,7 +37,7 @@ def build_table(records, refs, setpoints, forces, wrenches, scn):
     for t, ns, s, cmds, held, fresh in records:
         ref = refs.get(ns, last_ref)
         if ref is None:
-            ref = headless.refgen.from_config(scn.get('reference', {})).sample(t)
+            ref = scn.reference.sample(t)
         last_ref = ref
         q_d = setpoints.get(ns, last_qd)
         last_qd = q_d
@@ -95,7 +98,6 @@ def outputs_from_bag(bag, out_dir, config=None, scenario=None, controller='singu
     the stamps that have the true state and both commands (the commands stamped t_k are the ones
     the lockstep plant applied at t_k). Returns the summary dict.
     """
-    from paduav_control.core.params import load_params
     from paduav_control.nodes.recording import read_bag
     data = read_bag(bag)
     c1, c2 = data['commands'][1], data['commands'][2]
@@ -105,10 +107,10 @@ def outputs_from_bag(bag, out_dir, config=None, scenario=None, controller='singu
             continue
         held = (c1[ns].thrust, c2[ns].thrust, c1[ns].torque, c2[ns].torque)
         records.append((ns / 1e9, ns, data['truth'][ns], (c1[ns], c2[ns]), held, True))
-    scn = headless.load_scenario(scenario or 'case1')
+    scn = headless.resolve(headless.load_scenario(scenario or 'case1'), config=config)
     table = build_table(records, data['refs'], data['setpoints'], data['forces'],
                         data['wrenches'], scn)
-    world = SimWorld(load_params(config), seed=seed)
+    world = SimWorld(scn.params, seed=seed, plant=scn.plant, events=scn.events)
     duration = len(records) * world.control_period
     summary = headless.summarize(table, scn, controller, seed, False, duration, 0.0, world)
     summary.update(runner='rosbag', bag=os.path.abspath(str(bag)),
@@ -128,7 +130,12 @@ def from_bag_main(argv):
     ap.add_argument('--config', default=None)
     ap.add_argument('--no-plots', action='store_true')
     opts = ap.parse_args(argv)
-    summary = outputs_from_bag(opts.from_bag, opts.out, opts.config, opts.scenario,
-                               opts.controller, not opts.no_plots)
-    print(f'wrote {opts.out} from {opts.from_bag}: {summary.get("control_steps")} steps')
+    try:
+        summary = outputs_from_bag(opts.from_bag, opts.out, opts.config, opts.scenario,
+                                   opts.controller, not opts.no_plots)
+    except (ConfigError, OSError) as exc:
+        print(f'plant_simulator --from-bag: error: {exc}', file=sys.stderr)
+        return cli.EXIT_USER
+    print(f'from {opts.from_bag}: {summary.get("control_steps")} steps')
+    cli.report(opts.out, summary)
     return 0

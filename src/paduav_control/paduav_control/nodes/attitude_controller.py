@@ -32,7 +32,7 @@ from paduav_control.nodes.conversions import (
     wrench_to_msg,
 )
 from paduav_control.nodes.executors import run_single
-from paduav_control.nodes.parameters import delay_spec, gain_specs, ParamSpec, vehicle_specs
+from paduav_control.nodes.parameters import delay_spec, gain_specs, schema_specs, vehicle_specs
 from paduav_control.nodes.timing import DelayedSignal, ns_to_sec, StampSynchronizer
 from paduav_control.nodes.topics import data_qos, TOPICS
 from paduav_control.nodes.validation import clip_symmetric
@@ -42,14 +42,11 @@ from paduav_msgs.msg import (
 )
 
 SPECS = vehicle_specs() + gain_specs() + [
-    delay_spec('attitude', 0.01, 'the odometry orientation'),
-    delay_spec('angular_velocity', 0.01, 'the odometry angular velocity'),
-    delay_spec('joint_angle', 0.01, 'the joint angles (seed of the allocation continuity)'),
-    ParamSpec('nodes.thrust_method', 'min_dbeta', 'thrust split of Algorithm 1', '',
-              choices=('min_dbeta', 'equal_split')),
-    ParamSpec('sim.control_rate_hz', 200.0, 'control rate; its period is the time step of the '
-              'first step and of a step whose stamp does not advance', 'Hz', 0.0, 1e5,
-              low_open=True, read_only=True),
+    delay_spec('attitude'), delay_spec('angular_velocity'),
+    delay_spec('joint_angle'),   # the seed of the allocation continuity
+    *schema_specs('nodes.thrust_method'),
+    # its period is the time step of the first step and of a step whose stamp does not advance
+    *schema_specs('sim.control_rate_hz', read_only=True),
 ]
 
 

@@ -9,6 +9,7 @@ for staleness (wall clock) and publishes ``/diagnostics``.
 import time
 
 from paduav_control.core.params import params_from_tree
+from paduav_control.nodes.node_config import check_overrides
 from paduav_control.nodes.parameters import common_specs, tree_from_values, validate_values
 from paduav_control.nodes.timing import NS_PER_S, stamp_to_ns, steady_clock
 from paduav_control.nodes.topics import data_qos, run_status_qos, TOPICS
@@ -38,6 +39,8 @@ class PaduavNode(Node):
         if 'use_sim_time' not in getattr(self, '_parameter_overrides', {}):
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         self._specs = list(common_specs()) + list(specs)
+        # the file and -p values, checked against the schema of every runner (ints accepted)
+        check_overrides(self._parameter_overrides, [s.name for s in self._specs])
         self._reconfigure = False
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._post_set_parameters)

@@ -9,6 +9,8 @@ import sys
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
+from paduav_control.core.schema import ConfigError
+
 
 def make_executor(kind='single'):
     """An executor by name: 'single' (SingleThreadedExecutor) or 'events' (EventsExecutor)."""
@@ -96,6 +98,9 @@ def spin_nodes(factories, args=None, until_finished=False, help_text=None):
         code = next((c for c in codes if c), 0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ConfigError as exc:   # a bad parameter or scenario: one line, exit 2
+        print(f'error: {exc}', file=sys.stderr, flush=True)
+        code = 2
     except Exception as exc:  # noqa: BLE001 - report any start-up failure with its message
         print(f'error: {type(exc).__name__}: {exc}', file=sys.stderr, flush=True)
         code = 1

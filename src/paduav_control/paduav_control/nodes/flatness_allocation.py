@@ -16,7 +16,7 @@ from paduav_control.core.errors import InvalidInput
 from paduav_control.nodes.base_node import PaduavNode
 from paduav_control.nodes.conversions import msg_to_reference, msg_to_wrench, setpoint_to_msg
 from paduav_control.nodes.executors import run_single
-from paduav_control.nodes.parameters import gain_specs, ParamSpec, vehicle_specs
+from paduav_control.nodes.parameters import gain_specs, schema_specs, vehicle_specs
 from paduav_control.nodes.timing import ns_to_sec, StampSynchronizer
 from paduav_control.nodes.topics import data_qos, TOPICS
 from paduav_msgs.msg import (
@@ -24,14 +24,10 @@ from paduav_msgs.msg import (
     FlatReference as FlatReferenceMsg,
 )
 
-CONTROLLERS = ('singularity_free', 'baseline')
-
 SPECS = vehicle_specs() + gain_specs() + [
-    ParamSpec('nodes.controller', 'singularity_free', 'position-control allocation', '',
-              choices=CONTROLLERS),
-    ParamSpec('sim.control_rate_hz', 200.0, 'control rate; its period is the time step of the '
-              'first step and of a step whose stamp does not advance', 'Hz', 0.0, 1e5,
-              low_open=True, read_only=True),
+    *schema_specs('nodes.controller'),
+    # its period is the time step of the first step and of a step whose stamp does not advance
+    *schema_specs('sim.control_rate_hz', read_only=True),
 ]
 
 

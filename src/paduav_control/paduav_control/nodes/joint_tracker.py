@@ -23,8 +23,7 @@ from paduav_msgs.msg import SubplaneCommand as SubplaneCommandMsg
 SPECS = vehicle_specs() + gain_specs() + [
     ParamSpec('subplane', 1, 'which subplane (joint beta<i>) this tracker drives', '', 1, 2,
               read_only=True),
-    delay_spec('joint_angle', 0.01, 'the joint angle'),
-    delay_spec('joint_rate', 0.01, 'the joint rate'),
+    delay_spec('joint_angle'), delay_spec('joint_rate'),
 ]
 
 

@@ -2,15 +2,16 @@
 
 A :class:`ParamSpec` gives a parameter its type (from the default), ``ParameterDescriptor``
 (description with unit, range, constraints) and its check; the specs of the vehicle, the gains,
-the delays and every node's own ``nodes.*`` parameters are here.
+the delays and every node's own ``nodes.*`` parameters are made from the one schema
+(:mod:`paduav_control.core.schema`) with the defaults of ``config/paduav.yaml``.
 """
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 import math
 
 import numpy as np
 
-from paduav_control.core.params import Gains
+from paduav_control.nodes.node_config import spec_fields
 
 try:  # ROS pieces are imported lazily so the pure helpers stay testable without rclpy.
     from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -127,79 +128,37 @@ def tree_from_values(values):
     return tree
 
 
+def schema_specs(*names, read_only=None):
+    """Typed parameters of the schema keys under ``names`` (dotted prefixes or exact keys).
+
+    Name, description, unit and range from :mod:`paduav_control.core.schema`, the default
+    from ``config/paduav.yaml`` (:func:`paduav_control.nodes.node_config.spec_fields`): one
+    descriptor and one set of defaults for the file, the runners and every node.
+    """
+    return [ParamSpec(**f) for f in spec_fields(names, read_only)]
+
+
 def vehicle_specs():
-    """Parameters ``vehicle.*`` (paper Table 1), defaults from ``core.params.VehicleParams``."""
-    return [
-        ParamSpec('vehicle.mass_subplane', 1.251, 'mass of each sub-quadrotor m_i', 'kg',
-                  0.0, 100.0, low_open=True),
-        ParamSpec('vehicle.mass_body', 1.251, 'mass of the central body m_b', 'kg',
-                  0.0, 100.0, low_open=True),
-        ParamSpec('vehicle.inertia_subplane', [0.0167, 0.021, 0.0167],
-                  'diagonal inertia J_i of each sub-quadrotor', 'kg m^2', 0.0, 10.0,
-                  low_open=True, length=3),
-        ParamSpec('vehicle.inertia_body', [0.019, 0.021, 0.039],
-                  'diagonal inertia J_b of the central body', 'kg m^2', 0.0, 10.0,
-                  low_open=True, length=3),
-        ParamSpec('vehicle.arm_length', 0.4, 'distance p_ix of each quadrotor centre to the '
-                  'body centre', 'm', 0.0, 10.0, low_open=True),
-        ParamSpec('vehicle.thrust_max', 40.0, 'maximum thrust T_max per quadrotor', 'N',
-                  0.0, 1000.0, low_open=True),
-        ParamSpec('vehicle.torque_max', [2.0, 2.0, 0.5], 'torque limit per subplane axis',
-                  'N m', 0.0, 100.0, low_open=True, length=3),
-        ParamSpec('vehicle.gravity', 9.81, 'gravitational acceleration', 'm/s^2',
-                  0.0, 100.0, low_open=True),
-    ]
-
-
-GAIN_DOCS = {
-    'k_p': ('position gain (scaled by m_L, eq. 55)', '1/s^2'),
-    'k_v': ('velocity gain (eq. 55)', '1/s'),
-    'k_xi': ('attitude gain (scaled by M_res, eq. 55)', '1/s^2'),
-    'k_omega': ('angular-rate gain (eq. 55)', '1/s'),
-    'k_p_beta': ('joint angle gain (eq. 64)', 'N m/rad'),
-    'k_d_beta': ('joint rate gain (eq. 64)', 'N m s/rad'),
-    'hysteresis_delta': ('hysteresis width delta of the hybrid jump set (eqs. 27-28)', 'rad'),
-    'force_eps': ('allocation projection / zero-force threshold', 'N'),
-    'omega_filter_tau': ('low-pass time constant of the filtered omega_d', 's'),
-    'omega_dot_filter_tau': ('low-pass time constant of the filtered omega_dot_d', 's'),
-    'omega_d_max': ('norm clip of the feed-forward omega_d', 'rad/s'),
-    'omega_dot_d_max': ('norm clip of the feed-forward omega_dot_d', 'rad/s^2'),
-    'beta_dot_filter_tau': ('low-pass time constant of the filtered beta_dot_d', 's'),
-    'thrust_reg_weight': ('Tikhonov weight of the min-dbeta thrust split', ''),
-}
+    """Parameters ``vehicle.*`` (paper Table 1), from the schema and ``config/paduav.yaml``."""
+    return schema_specs('vehicle')
 
 
 def gain_specs(names=None):
     """Parameters ``gains.*`` (paper Table 2 and the core's additions); ``names`` selects some.
 
-    Generated from the fields of :class:`paduav_control.core.params.Gains`, so a gain added to
-    the core is a parameter of the nodes with the same default; every gain must be > 0.
+    From the schema (one :class:`~paduav_control.core.schema.Key` per gain, each > 0), the
+    defaults from ``config/paduav.yaml``: a gain added to the schema and the file is a
+    parameter of the nodes.
     """
-    specs = []
-    for f in fields(Gains):
-        if names is not None and f.name not in names:
-            continue
-        doc, unit = GAIN_DOCS.get(f.name, ('control-core gain (config/paduav.yaml)', ''))
-        high = math.pi if f.name == 'hysteresis_delta' else None
-        specs.append(ParamSpec(f'gains.{f.name}', float(getattr(Gains(), f.name)), doc, unit,
-                               0.0, high, low_open=True))
-    return specs
+    return [s for s in schema_specs('gains')
+            if names is None or s.name.split('.', 1)[1] in names]
 
 
-def delay_spec(key, default, what, read_only=True):
+def delay_spec(key, read_only=True):
     """A subscription delay parameter ``delays.<key>`` [s] (same key as the headless runner)."""
-    return ParamSpec(f'delays.{key}', default, f'transport delay applied to {what}', 's',
-                     0.0, 10.0, read_only=read_only)
+    return schema_specs(f'delays.{key}', read_only=read_only)[0]
 
 
 def common_specs():
     """Parameters every PADUAV node declares."""
-    return [
-        ParamSpec('nodes.diagnostics_period', 1.0, 'period of the /diagnostics status (wall '
-                  'clock)', 's', 0.0, 60.0, low_open=True, read_only=True),
-        ParamSpec('nodes.stale_timeout', 2.0, 'an input silent for this long (wall clock) is '
-                  'reported stale', 's', 0.0, 3600.0, low_open=True),
-        ParamSpec('nodes.qos_depth', 10, 'history depth of every data topic', '', 1, 1000,
-                  read_only=True),
-    ]
-
+    return schema_specs('nodes.diagnostics_period', 'nodes.stale_timeout', 'nodes.qos_depth')

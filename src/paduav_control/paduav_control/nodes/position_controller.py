@@ -25,8 +25,7 @@ from paduav_control.nodes.topics import data_qos, TOPICS
 from paduav_msgs.msg import FlatReference as FlatReferenceMsg
 
 SPECS = vehicle_specs() + gain_specs() + [
-    delay_spec('position', 0.02, 'the odometry position'),
-    delay_spec('velocity', 0.02, 'the odometry velocity'),
+    delay_spec('position'), delay_spec('velocity'),
 ]
 
 
