@@ -28,7 +28,6 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import common  # noqa: E402
 import numpy as np  # noqa: E402
 
-from paduav_control.core import reference as refgen  # noqa: E402
 from paduav_control.core.controller import PaduavController  # noqa: E402
 from paduav_control.core.params import load_params  # noqa: E402
 from paduav_sim import scenario  # noqa: E402
@@ -39,12 +38,12 @@ STAGES = ('position', 'allocation', 'attitude', 'thrust_allocation', 'joint_trac
 
 def record_stream(params, duration, seed=0):
     """Run case 1 headless (closed loop) and return [(meas, ref, dt)] fed to the controller."""
-    scn = scenario.load_scenario('case1')
+    scn = scenario.resolve(scenario.load_scenario('case1'), params=params)
     world = SimWorld(params, seed=seed, ideal=False)
     ctrl = PaduavController(params)
-    traj = refgen.from_config(scn.get('reference', {}))
+    traj = scn.reference
     dt = world.control_period
-    world.reset(scenario.initial_state(scn))
+    world.reset(scn.initial)
     delays = world.make_delays()
     delays.prime(world.sense())
     stream = []

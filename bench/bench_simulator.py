@@ -70,9 +70,9 @@ def run_physics_only(params, duration):
     """``SimWorld.advance`` alone (held hover command, no controller, sensing or logging)."""
     from paduav_control.core.types import SubplaneCommand
     from paduav_sim.world import SimWorld
-    scn = scenario.load_scenario('case1')
+    scn = scenario.resolve(scenario.load_scenario('case1'), params=params)
     world = SimWorld(params, seed=0, ideal=False)
-    world.reset(scenario.initial_state(scn))
+    world.reset(scn.initial)
     hover = 0.5 * float(params.vehicle.mass_total) * float(params.vehicle.gravity)
     world.apply(SubplaneCommand(subplane=1, thrust=hover), SubplaneCommand(subplane=2,
                                                                              thrust=hover))
