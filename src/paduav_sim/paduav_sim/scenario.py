@@ -130,7 +130,7 @@ def make_controller(params, name):
 
 
 def run(scn, controller='singularity_free', params=None, duration=None, seed=0, ideal=False,
-        out_dir=None, plots=True):
+        out_dir=None, plots=True, actuation=None):
     """Run a scenario; returns ``(summary dict, table dict of arrays)``.
 
     Parameters
@@ -142,6 +142,10 @@ def run(scn, controller='singularity_free', params=None, duration=None, seed=0, 
     seed : noise and disturbance seed
     ideal : no noise, delays, disturbance or rotor lag
     out_dir : write trajectory.csv, summary.json and plots there when given
+    actuation : None (direct: the commands act on the plant) or a dict of
+        :func:`paduav_sim.autopilot.chain.make_actuation` arguments (``kind``, ``profile``,
+        ``tune``, ...): the commands then go through the bridge mapping to two simulated
+        autopilots, whose rotors act on the plant
     """
     params = params or load_params()
     world = SimWorld(params, seed=seed, ideal=ideal)
@@ -158,6 +162,12 @@ def run(scn, controller='singularity_free', params=None, duration=None, seed=0, 
     world.reset(initial_state(scn))
     delays = world.make_delays()
     delays.prime(world.sense())
+    chain = None
+    if actuation:   # the deploy chain instead of the direct path (paduav_sim.autopilot)
+        from .autopilot.chain import make_actuation
+        chain = make_actuation(world=world, seed=seed, **actuation)
+        ctrl = chain.controller(ctrl)
+    apply, advance = chain.bind() if chain else (world.apply, world.advance)
     n_steps = int(round(duration / dt))
     rows = []
     diverged, diverged_at, reason = False, None, ''
@@ -182,7 +192,7 @@ def run(scn, controller='singularity_free', params=None, duration=None, seed=0, 
         if not valid:
             invalid += 1
         if cmds is not None:
-            world.apply(cmds[0], cmds[1])
+            apply(cmds[0], cmds[1])
             last_cmds = cmds
         sp, sv, sq, sw, sb, sbd = world.state_lists()    # the true state at t, floats
         T1, T2, tau1, tau2 = world.commanded_lists()  # as held by the plant (validated, clipped)
@@ -208,7 +218,7 @@ def run(scn, controller='singularity_free', params=None, duration=None, seed=0, 
         if perr > bound:
             diverged, diverged_at, reason = True, t, f'position error above {bound} m'
             break
-        world.advance(dt)
+        advance(dt)
         if not world.is_finite():
             diverged, diverged_at, reason = True, world.t, 'non-finite state'
             break
@@ -217,7 +227,8 @@ def run(scn, controller='singularity_free', params=None, duration=None, seed=0, 
     table = {name: cols[i] for i, name in enumerate(COLUMNS)}
     summary = summarize(table, scn, controller, seed, ideal, duration, wall, world)
     summary.update(diverged=diverged, diverged_at=diverged_at, divergence_reason=reason,
-                   controller_invalid_steps=invalid, controller_errors=errors)
+                   controller_invalid_steps=invalid, controller_errors=errors,
+                   **(chain.summary() if chain else {'actuation': 'direct'}))
     if out_dir:
         write_outputs(out_dir, table, summary, plots)
     return summary, table
@@ -320,18 +331,33 @@ def main(argv=None):
     parser.add_argument('--fail-on-divergence', action='store_true',
                         help='exit with status 1 when the run diverged')
     parser.add_argument('--out', required=True, help='output directory')
+    parser.add_argument('--actuation', default='direct', choices=('direct', 'autopilot'),
+                        help='direct: commands act on the plant; autopilot: through the bridge '
+                             'mapping and two simulated flight controllers')
+    parser.add_argument('--profile', default='attitude_thrust',
+                        choices=('attitude_thrust', 'rates_thrust', 'actuator_controls'),
+                        help='bridge output profile (with --actuation autopilot)')
+    parser.add_argument('--tune', default='stock', help='tune in config/autopilot.yaml')
+    parser.add_argument('--autopilot-config', default=None, help='autopilot.yaml')
     args = parser.parse_args(argv)
+    actuation = None if args.actuation == 'direct' else {
+        'kind': args.actuation, 'profile': args.profile, 'tune': args.tune,
+        'config': args.autopilot_config}
     try:  # a bad configuration is reported in one line (exit 2), not as a traceback
         params = load_params(args.config)
         scn = load_scenario(args.scenario, args.scenario_dir)
         refgen.from_config(scn.get('reference', {}))
         initial_state(scn)
+        if actuation:   # a bad autopilot configuration is reported the same way
+            from .autopilot.params import load_autopilot_params
+            load_autopilot_params(args.autopilot_config).tune(args.tune)
     except (OSError, KeyError, TypeError, ValueError) as exc:   # ParamsError is a ValueError
         print(f'scenario: error: {exc}', file=sys.stderr)
         return 2
     summary, _ = run(scn, args.controller, params, args.duration, args.seed, args.ideal,
-                     args.out, plots=not args.no_plots)
-    keys = ('scenario', 'controller', 'duration_simulated', 'diverged', 'diverged_at',
+                     args.out, plots=not args.no_plots, actuation=actuation)
+    keys = ('scenario', 'controller', 'actuation', 'profile', 'tune', 'duration_simulated',
+            'diverged', 'diverged_at', 'torque_saturation_pct',
             'rms_position_error', 'max_position_error', 'final_x_axis_error_deg',
             'final_attitude_error_deg', 'max_thrust', 'real_time_factor')
     print(json.dumps({k: summary.get(k) for k in keys}, default=_json_default))

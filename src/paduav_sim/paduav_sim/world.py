@@ -305,6 +305,19 @@ class SimWorld:
         self._cmd = [new[0][0], new[1][0], new[0][1], new[1][1]]
         return True
 
+    def apply_actuator_outputs(self, thrusts, torques):
+        """Hold thrusts (2,) [N] and torques (2, 3) [N m, subplane FLU] of an actuator model.
+
+        The hook of ``scenario --actuation autopilot`` (:mod:`paduav_sim.autopilot.chain`):
+        the simulated flight controllers' rotors are the actuators, with their own limits and
+        lag, so nothing is clipped here. A non-finite value is a model fault: ValueError.
+        """
+        vals = [float(thrusts[0]), float(thrusts[1])] + [float(x) for x in torques[0]] + \
+            [float(x) for x in torques[1]]
+        if not all(map(math.isfinite, vals)):
+            raise ValueError(f'actuator outputs are not finite: {vals}')
+        self._cmd = [vals[0], vals[1], tuple(vals[2:5]), tuple(vals[5:8])]
+
     def _update_disturbance(self):
         cfg = self.dist_cfg
         f = np.asarray(cfg['force'], dtype=float).reshape(3)
