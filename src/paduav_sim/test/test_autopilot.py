@@ -361,3 +361,51 @@ def test_config_errors_name_the_file_and_key(tree, words):
 def test_unknown_tune_names_the_known_ones():
     with pytest.raises(ParamsError, match='stock'):
         AutopilotParams().tune('nope')
+
+
+# ---------------------------------------------------------------------------- hinged vehicle
+def _autopilot_inertias(beta):
+    """Inertia [kg m^2] one autopilot's roll and yaw axes move: half the whole body's."""
+    from paduav_control.core.params import load_params
+    from paduav_sim.dynamics import PaduavDynamics
+    dyn = PaduavDynamics.from_vehicle(load_params().vehicle)
+    M_ww = dyn.mass_matrix([beta, beta])[3:6, 3:6]      # joints locked, COM at the centre
+    x_s, z_s = so3.Ry(beta) @ [1.0, 0.0, 0.0], so3.Ry(beta) @ [0.0, 0.0, 1.0]
+    return 0.5 * x_s @ M_ww @ x_s, 0.5 * z_s @ M_ww @ z_s
+
+
+def test_hinged_roll_and_yaw_inertia_swap_tenfold():
+    roll_level, yaw_level = _autopilot_inertias(0.0)
+    roll_vert, yaw_vert = _autopilot_inertias(-math.pi / 2.0)
+    assert roll_level == pytest.approx(0.026, abs=0.001)
+    assert yaw_level == pytest.approx(0.236, abs=0.002)
+    assert roll_vert == pytest.approx(yaw_level, rel=1e-9)
+    assert yaw_vert == pytest.approx(roll_level, rel=1e-9)
+    assert roll_vert / roll_level > 8.0
+
+
+def _damping(tune, axis, J):
+    from paduav_sim.autopilot.analysis import axis_damping
+    U = MIXER.torque_per_unit[axis]
+    lpf = tune.yaw_torque_cutoff_hz if axis == 2 else 0.0
+    return axis_damping(J, U, tune.attitude_p[axis], tune.rate_p[axis] * tune.rate_k[axis],
+                        tune.rate_i[axis] * tune.rate_k[axis],
+                        tune.rate_d[axis] * tune.rate_k[axis], 0.03, lpf)
+
+
+def test_stock_tune_is_fine_alone_but_poorly_damped_on_the_hinged_vehicle():
+    """Stock gains: fine on a lone subplane, poorly damped on 0.236 kg m^2; hinged: damped.
+
+    Linear single-axis model: stock PX4 gains on 0.236 kg m^2 leave roll at zeta ~ 0.1 and the
+    level yaw (with the 2 Hz yaw torque filter) nearly undamped; the hinged tune keeps
+    zeta >= 0.45 on both axes at both inertias.
+    """
+    p = load_autopilot_params()
+    stock, hinged = p.tune('stock'), p.tune('hinged')
+    lo, hi = _autopilot_inertias(0.0)
+    assert _damping(stock, 0, 0.0167) > 0.7                      # a lone subplane
+    assert _damping(stock, 0, hi) < 0.15
+    assert _damping(stock, 2, hi) < 0.05
+    for axis in (0, 2):
+        for J in (lo, hi):
+            assert _damping(hinged, axis, J) >= 0.45, (axis, J)

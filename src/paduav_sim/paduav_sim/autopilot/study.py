@@ -21,6 +21,13 @@ BOUNDS = {'final_x_axis_error_deg': 5.0, 'max_position_error': 0.5,
           'final_position_error': 0.2}
 
 
+def holds_vertical(summary):
+    """True when the run did not diverge and ends within 5 deg of the body-x reference."""
+    x = summary.get('final_x_axis_error_deg')
+    return not summary.get('diverged') and x is not None and \
+        x <= BOUNDS['final_x_axis_error_deg']
+
+
 def holds(summary):
     """True when a run stays within :data:`BOUNDS` and did not diverge."""
     if summary.get('diverged'):
@@ -48,18 +55,28 @@ def row(s):
     def f(key, fmt='{:.3f}'):
         v = s.get(key)
         return '-' if v is None else fmt.format(v)
-    held = 'yes' if s['holds'] else ('**no, diverged at %.1f s**' % s['diverged_at']
-                                     if s.get('diverged') else '**no**')
-    return (f"| {s['scenario']} | {s.get('profile', 'direct')} | {s.get('tune', '-')} | {held} "
+    if s.get('diverged'):
+        vertical = '**no, diverged at %.1f s**' % s['diverged_at']
+    else:
+        vertical = 'yes' if holds_vertical(s) else '**no**'
+    within = 'yes' if holds(s) else '**no**'
+    return (f"| {s['scenario']} | {s.get('profile', 'direct')} | {s.get('tune', '-')} "
+            f"| {vertical} | {within} "
             f"| {f('rms_position_error')} / {f('max_position_error')} / "
             f"{f('final_position_error')} | {f('final_x_axis_error_deg', '{:.2f}')} "
             f"| {f('final_attitude_error_deg', '{:.2f}')} "
             f"| {f('torque_saturation_pct', '{:.1f}')} |")
 
 
-HEADER = ('| case | profile | tune | holds the vertical | RMS / max / final position error [m] '
-          '| final body-x error [deg] | final attitude error [deg] | torque saturation [%] |\n'
-          '| --- | --- | --- | --- | --- | --- | --- | --- |')
+HEADER = ('| case | profile | tune | holds the vertical | within the bounds '
+          '| RMS / max / final position error [m] | final body-x error [deg] '
+          '| final attitude error [deg] | torque saturation [%] |\n'
+          '| --- | --- | --- | --- | --- | --- | --- | --- | --- |')
+
+
+def table(results):
+    """The markdown table of a list of summaries."""
+    return '\n'.join([HEADER] + [row(s) for s in results])
 
 
 def main(argv=None):
@@ -84,10 +101,10 @@ def main(argv=None):
         results = [f.result() for f in futs]
     with open(os.path.join(args.out, 'results.json'), 'w', encoding='utf-8') as stream:
         json.dump(results, stream, indent=1, default=str)
-    table = '\n'.join([HEADER] + [row(s) for s in results])
+    text = table(results)
     with open(os.path.join(args.out, 'results.md'), 'w', encoding='utf-8') as stream:
-        stream.write(table + '\n')
-    print(table)
+        stream.write(text + '\n')
+    print(text)
     return 0
 
 
