@@ -23,6 +23,7 @@
   <exec_depend>sensor_msgs</exec_depend>
 
   <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-pymavlink</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-ruff-pip</test_depend>
   <test_depend>python3-scipy</test_depend>

@@ -409,3 +409,50 @@ def test_stock_tune_is_fine_alone_but_poorly_damped_on_the_hinged_vehicle():
     for axis in (0, 2):
         for J in (lo, hi):
             assert _damping(hinged, axis, J) >= 0.45, (axis, J)
+
+
+# ---------------------------------------------------------------------------- centre FC odometry
+def _random_state(rng):
+    from paduav_control.core.types import BodyState
+    return BodyState(p=rng.normal(0, 3, 3), v=rng.normal(0, 1, 3),
+                     q=frames.quat_normalize(rng.normal(size=4)), omega=rng.normal(0, 2, 3),
+                     t=float(rng.uniform(0, 100)))
+
+
+def test_odometry_round_trip_through_mavlink_bytes():
+    """ENU/FLU state -> ODOMETRY (NED/FRD) -> MAVLink 2 bytes -> parsed -> the same state."""
+    from pymavlink.dialects.v20 import common as mavlink2
+
+    from paduav_sim.autopilot.centre_fc import odometry_fields, state_from_odometry
+    rng = np.random.default_rng(7)
+    mav = mavlink2.MAVLink(None, srcSystem=3, srcComponent=1)
+    parser = mavlink2.MAVLink(None)
+    for _ in range(200):
+        s = _random_state(rng)
+        A = rng.normal(size=(6, 6))
+        pose_cov, twist_cov = A @ A.T, np.diag(rng.uniform(0.01, 1.0, 6))
+        f = odometry_fields(s, int(s.t * 1e6), pose_cov, twist_cov)
+        buf = mav.odometry_encode(**f).pack(mav)
+        msg = parser.decode(bytearray(buf))
+        back, pc, tc = state_from_odometry(msg)
+        tol = dict(rtol=1e-5, atol=1e-5)       # float32 on the wire
+        assert np.allclose(back.p, s.p, **tol) and np.allclose(back.v, s.v, **tol)
+        assert so3.quat_geodesic_error(back.q, s.q) < 1e-5
+        assert np.allclose(back.omega, s.omega, **tol)
+        assert np.allclose(pc, pose_cov, rtol=1e-5, atol=1e-5)
+        assert np.allclose(tc, twist_cov, rtol=1e-5, atol=1e-5)
+
+
+def test_odometry_frames_closed_form():
+    """Facing east (ENU identity) at 1 m height, moving north: NED z = -1, FRD body velocity."""
+    from paduav_control.core.types import BodyState
+    from paduav_sim.autopilot.centre_fc import odometry_fields
+    s = BodyState(p=np.array([0.0, 0.0, 1.0]), v=np.array([0.0, 1.0, 0.0]),
+                  omega=np.array([0.0, 0.0, 0.5]))
+    f = odometry_fields(s, 0)
+    assert (f['x'], f['y'], f['z']) == (0.0, 0.0, -1.0)
+    # body x = east; moving north = body +y (FLU) = body -y (FRD)
+    assert np.allclose([f['vx'], f['vy'], f['vz']], [0.0, -1.0, 0.0])
+    assert f['yawspeed'] == -0.5 and math.isnan(f['pose_covariance'][0])
+    with pytest.raises(ValueError, match='non-finite'):
+        odometry_fields(BodyState(p=np.array([math.nan, 0.0, 0.0])), 0)
