@@ -119,3 +119,14 @@ def test_cli_bad_tune_is_one_line_error(tmp_path, capsys):
     assert rc == 2
     err = capsys.readouterr().err
     assert 'tunes.nope' in err and 'stock' in err and 'Traceback' not in err
+
+
+def test_same_seed_same_trajectory_through_the_autopilots():
+    """The autopilots' sensor noise is seeded from the run's seed: runs repeat bit for bit."""
+    scn = scenario.load_scenario('case1')
+    act = {'kind': 'autopilot', 'profile': 'attitude_thrust', 'tune': 'hinged'}
+    _, a = scenario.run(scn, duration=0.5, seed=4, plots=False, actuation=act)
+    _, b = scenario.run(scn, duration=0.5, seed=4, plots=False, actuation=act)
+    _, c = scenario.run(scn, duration=0.5, seed=5, plots=False, actuation=act)
+    assert all(np.array_equal(a[k], b[k], equal_nan=True) for k in scenario.COLUMNS)
+    assert not np.array_equal(a['px'], c['px'])
