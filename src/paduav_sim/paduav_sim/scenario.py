@@ -159,7 +159,7 @@ def make_controller(params, name, thrust_method=None):
 
 
 def run(scn, controller=None, params=None, duration=None, seed=0, ideal=False, out_dir=None,
-        plots=True):
+        plots=True, actuation=None):
     """Fly a scenario headless; returns ``(summary dict, table dict of arrays)``.
 
     Parameters
@@ -173,6 +173,10 @@ def run(scn, controller=None, params=None, duration=None, seed=0, ideal=False, o
     seed : noise and disturbance seed
     ideal : no noise, delays, disturbance or rotor lag
     out_dir : write trajectory.csv, summary.json, params.yaml and plots there when given
+    actuation : None (direct: the commands act on the plant) or a dict of
+        :func:`paduav_sim.autopilot.chain.make_actuation` arguments (``kind``, ``profile``,
+        ``tune``, ...): the commands then go through the bridge mapping to two simulated
+        autopilots, whose rotors act on the plant
     """
     if not isinstance(scn, Scenario):
         scn = resolve(scn, params=params)
@@ -192,6 +196,12 @@ def run(scn, controller=None, params=None, duration=None, seed=0, ideal=False, o
     world.reset(scn.initial)
     delays = world.make_delays()
     delays.prime(world.sense())
+    chain = None
+    if actuation:   # the deploy chain instead of the direct path (paduav_sim.autopilot)
+        from .autopilot.chain import make_actuation
+        chain = make_actuation(world=world, seed=seed, **actuation)
+        ctrl = chain.controller(ctrl)
+    apply, advance = chain.bind() if chain else (world.apply, world.advance)
     n_steps = int(round(duration / dt))
     rows = []
     diverged, diverged_at, reason = False, None, ''
@@ -216,7 +226,7 @@ def run(scn, controller=None, params=None, duration=None, seed=0, ideal=False, o
         if not valid:
             invalid += 1
         if cmds is not None:
-            world.apply(cmds[0], cmds[1])
+            apply(cmds[0], cmds[1])
             last_cmds = cmds
         sp, sv, sq, sw, sb, sbd = world.state_lists()    # the true state at t, floats
         T1, T2, tau1, tau2 = world.commanded_lists()  # as held by the plant (validated, clipped)
@@ -242,7 +252,7 @@ def run(scn, controller=None, params=None, duration=None, seed=0, ideal=False, o
         if perr > bound:
             diverged, diverged_at, reason = True, t, f'position error above {bound} m'
             break
-        world.advance(dt)
+        advance(dt)
         if not world.is_finite():
             diverged, diverged_at, reason = True, world.t, 'non-finite state'
             break
@@ -251,7 +261,8 @@ def run(scn, controller=None, params=None, duration=None, seed=0, ideal=False, o
     table = {name: cols[i] for i, name in enumerate(COLUMNS)}
     summary = summarize(table, scn, controller, seed, ideal, duration, wall, world)
     summary.update(diverged=diverged, diverged_at=diverged_at, divergence_reason=reason,
-                   controller_invalid_steps=invalid, controller_errors=errors)
+                   controller_invalid_steps=invalid, controller_errors=errors,
+                   **(chain.summary() if chain else {'actuation': 'direct'}))
     if out_dir:
         write_outputs(out_dir, table, summary, plots, params=params.raw)
     return summary, table
@@ -376,6 +387,14 @@ def build_parser():
     ap.add_argument('--no-plots', action='store_true')
     ap.add_argument('--out', default=None,
                     help='output directory (default: out/<scenario>-<controller>)')
+    ap.add_argument('--actuation', default='direct', choices=('direct', 'autopilot'),
+                    help='direct: commands act on the plant; autopilot: through the bridge '
+                         'mapping and two simulated flight controllers')
+    ap.add_argument('--profile', default='attitude_thrust',
+                    choices=('attitude_thrust', 'rates_thrust', 'actuator_controls'),
+                    help='bridge output profile (with --actuation autopilot)')
+    ap.add_argument('--tune', default='stock', help='tune in config/autopilot.yaml')
+    ap.add_argument('--autopilot-config', default=None, help='autopilot.yaml')
     return ap
 
 
@@ -387,6 +406,16 @@ def prepare(args, ros_overrides):
     controller = args.controller or scn.params.raw['nodes']['controller']
     out = args.out or cli.default_out_dir(scn.name, controller)
     return scn, controller, cli.prepare_out_dir(out)
+
+
+def actuation_of(args):
+    """The ``actuation`` argument of :func:`run` from the command line (validated), or None."""
+    if args.actuation == 'direct':
+        return None
+    from .autopilot.params import load_autopilot_params
+    load_autopilot_params(args.autopilot_config).tune(args.tune)   # a bad file: ConfigError
+    return {'kind': args.actuation, 'profile': args.profile, 'tune': args.tune,
+            'config': args.autopilot_config}
 
 
 def main(argv=None):
@@ -402,11 +431,12 @@ def main(argv=None):
                                 f'and --params-file FILE, got {" ".join(other)}')
         args = build_parser().parse_args(own)
         scn, controller, out = prepare(args, ros_overrides)
+        actuation = actuation_of(args)
     except (ConfigError, cli.UserError) as exc:
         print(f'scenario: error: {exc}', file=sys.stderr)
         return cli.EXIT_USER
     summary, _ = run(scn, controller, duration=args.duration, seed=args.seed, ideal=args.ideal,
-                     out_dir=out, plots=not args.no_plots)
+                     out_dir=out, plots=not args.no_plots, actuation=actuation)
     cli.report(out, summary)
     return cli.exit_code_of(summary)
 
