@@ -29,9 +29,18 @@ paduav_setup() {
 # paduav_build [colcon build args...]: plain (copying) build of every package; colcon.meta
 # holds per-package arguments. A symlink install is not used: ament_cmake + ament_python mixed
 # workspaces are more robust without it.
+#
+# PYTHONDONTWRITEBYTECODE (set by some shells and CI images) is cleared for colcon only: with it
+# set, setuptools' build_py and install_lib skip byte-compiling the install tree and each warns
+# on stderr ("byte-compiling is disabled"), which colcon then reports as "N packages had stderr
+# output". The source tree is not written either way (build/ and install/ receive the .pyc).
 paduav_build() {
   local t0=$SECONDS
-  colcon build "$@"
+  if [ ! -d "$WS/install/paduav_msgs" ]; then
+    echo 'build: first build: usually about 1 minute, most of it generating paduav_msgs'
+    echo "build: (several minutes on a busy machine); later builds take 10-30 s"
+  fi
+  env -u PYTHONDONTWRITEBYTECODE colcon build "$@"
   local rc=$?
   echo "build: colcon build finished in $((SECONDS - t0)) s (exit $rc)"
   # shellcheck source=env.sh
