@@ -223,6 +223,26 @@ def run(scn, controller='singularity_free', params=None, duration=None, seed=0, 
     return summary, table
 
 
+INPUT_COLUMNS = ('T1', 'T2', 'tau1_x', 'tau1_y', 'tau1_z', 'tau2_x', 'tau2_y', 'tau2_z')
+
+
+def saturation_masks(table, thrust_max, torque_max):
+    """Per input column of :data:`INPUT_COLUMNS`, a bool (N,) mask of the steps at a limit.
+
+    A thrust is at a limit at ``T <= 0`` or ``T >= thrust_max`` [N]; a torque at
+    ``|tau_ik| >= torque_max[k]`` [N m] (the table holds the commands as the plant clipped
+    them, so a clipped command sits exactly on its limit). NaN entries are not saturated.
+    """
+    out = {}
+    with np.errstate(invalid='ignore'):
+        for k in (1, 2):
+            T = table[f'T{k}']
+            out[f'T{k}'] = (T <= 0.0) | (T >= float(thrust_max))
+            for j, c in enumerate('xyz'):
+                out[f'tau{k}_{c}'] = np.abs(table[f'tau{k}_{c}']) >= float(torque_max[j])
+    return out
+
+
 def summarize(table, scn, controller, seed, ideal, duration, wall, world):
     """Summary metrics of a run (see the module docstring)."""
     t = table['t']
@@ -237,6 +257,13 @@ def summarize(table, scn, controller, seed, ideal, duration, wall, world):
         'wall_time': wall, 'real_time_factor': sim_time / wall if wall > 0 else None,
         'physics_steps_per_s': (sim_time / world.h) / wall if wall > 0 else None,
         'commands_rejected': world.rejected, 'thrust_saturations': world.saturated,
+        'plant': {'thrust_max': world.t_max, 'torque_max': list(world.tau_max),
+                  'clip_torque': bool(world.sim_cfg['clip_torque']),
+                  'arm_length': float(world.vehicle.arm_length),
+                  'mass_total': float(world.vehicle.mass_total),
+                  'gravity': float(world.vehicle.gravity)},
+        'saturated_steps': {k: int(np.count_nonzero(m)) for k, m in saturation_masks(
+            table, world.t_max, world.tau_max).items()},
     }
     if n == 0:
         return out
@@ -287,7 +314,8 @@ def write_outputs(out_dir, table, summary, plots=True):
     if plots:
         from .plots import plot_all
         title = f"{summary.get('scenario')}, {summary.get('controller')}"
-        summary['plots'] = [os.path.basename(p) for p in plot_all(table, out_dir, title)]
+        summary['plots'] = [os.path.basename(p) for p in plot_all(table, out_dir, title,
+                                                                  summary)]
     with open(os.path.join(out_dir, 'summary.json'), 'w', encoding='utf-8') as stream:
         json.dump(summary, stream, indent=2, default=_json_default)
 
