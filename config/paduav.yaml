@@ -83,6 +83,9 @@
         wait_for_graph: true      # lockstep: start when every node of the stack is connected
         startup_timeout: 60.0     # s (wall), then start anyway (reported)
         startup_settle: 0.5       # s (wall), between a complete graph and the first step
+        visualization_rate: 20.0  # Hz (sim), markers and /tf while subscribed; 0 off
+        tf_joints: true           # /tf also base_link -> subplane1/2 (false: leave them to
+                                  # robot_state_publisher)
     stack:                        # the `stack` runner (paduav_control.nodes.stack)
       executor: single            # single (SingleThreadedExecutor) | events (EventsExecutor)
       stop_grace: 8.0             # s, SIGINT -> SIGTERM -> SIGKILL grace when stopping

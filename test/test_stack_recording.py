@@ -35,6 +35,7 @@ def test_recorded_bag_reproduces_the_outputs(tmp_path, storage, layout):
     assert counts['/paduav/subplane1/command'] == steps
     assert counts['/paduav/sim/ground_truth/odom'] == steps
     assert counts['/paduav/odom'] >= steps + 2  # and the priming sample, before and after t_0
+    _check_3d_view(bag, counts)
     # WHEN the outputs are made from the bag, THEN they equal the plant's own
     from_bag = tmp_path / 'from_bag'
     summary = outputs_from_bag(bag, from_bag, scenario='case2', plots=True)
@@ -47,3 +48,42 @@ def test_recorded_bag_reproduces_the_outputs(tmp_path, storage, layout):
         np.testing.assert_allclose(bag_table[column], plant_table[column], rtol=0, atol=1e-12,
                                    err_msg=column)
     assert any(name.endswith('.png') for name in os.listdir(from_bag))
+
+
+def _check_3d_view(bag, counts):
+    """The bag holds the plant's 3-D view: the URDF once, markers that match the true state."""
+    from rosbags.rosbag2 import Reader
+
+    from paduav_control.nodes.recording import make_typestore
+    assert counts['/robot_description'] == 1
+    assert counts['/paduav/visualization'] > 0
+    try:
+        import tf2_msgs  # noqa: F401
+        assert counts['/tf'] > 0
+    except ImportError:   # the PyPI wheels have no tf2_msgs: no /tf, the markers need none
+        assert '/tf' not in counts
+    store = make_typestore()
+    truth, markers = {}, []
+    with Reader(bag) as reader:
+        for conn, _, raw in reader.messages():
+            if conn.topic == '/robot_description':
+                assert '<robot name="paduav">' in store.deserialize_cdr(raw, conn.msgtype).data
+            elif conn.topic == '/paduav/sim/ground_truth/odom':
+                msg = store.deserialize_cdr(raw, conn.msgtype)
+                pose = msg.pose.pose
+                truth[msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec] = (
+                    [pose.position.x, pose.position.y, pose.position.z],
+                    [pose.orientation.x, pose.orientation.y, pose.orientation.z,
+                     pose.orientation.w])
+            elif conn.topic == '/paduav/visualization':
+                markers.append(store.deserialize_cdr(raw, conn.msgtype))
+    for arr in markers:
+        body = next(m for m in arr.markers if m.id == 0)
+        assert body.header.frame_id == 'world'
+        ns = body.header.stamp.sec * 10**9 + body.header.stamp.nanosec
+        p, q = truth[ns]
+        np.testing.assert_allclose([body.pose.position.x, body.pose.position.y,
+                                    body.pose.position.z], p, rtol=0, atol=1e-12)
+        np.testing.assert_allclose([body.pose.orientation.x, body.pose.orientation.y,
+                                    body.pose.orientation.z, body.pose.orientation.w], q,
+                                   rtol=0, atol=1e-12)

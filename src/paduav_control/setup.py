@@ -9,16 +9,17 @@ package_name = 'paduav_control'
 
 
 def config_data_files():
-    """Install every YAML under ``config/`` into ``share/<pkg>/config``, keeping sub-folders.
+    """Install ``config/`` (YAML, RViz and Foxglove layouts) into ``share/<pkg>/config``.
 
-    ``config`` is a symlink to the repository's ``config/`` folder, so the single copy of the
-    parameter files is installed where ``core.params.default_config_path`` looks for it through
-    the ament index.
+    Sub-folders are kept. ``config`` is a symlink to the repository's ``config/`` folder, so
+    the single copy of the parameter files is installed where
+    ``core.params.default_config_path`` looks for it through the ament index.
     """
     entries = []
     for root, dirs, files in os.walk('config', followlinks=True):
         dirs.sort()
-        yamls = sorted(os.path.join(root, f) for f in files if f.endswith(('.yaml', '.yml')))
+        yamls = sorted(os.path.join(root, f) for f in files
+                       if f.endswith(('.yaml', '.yml', '.rviz', '.json')))
         if yamls:
             entries.append((os.path.join('share', package_name, root), yamls))
     return entries

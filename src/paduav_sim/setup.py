@@ -11,6 +11,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/urdf', ['urdf/paduav.urdf']),
     ],
     # The compiled physics kernel (same arithmetic as dynamics.py/integrator.py, bit for bit:
     # IEEE doubles, no FMA contraction, no fast-math). A C compiler is needed anyway for

@@ -120,6 +120,7 @@ class LockstepProtocol:
             if gt_joints:
                 self._publish(self._pub_gt_joints, arrays_to_joint_state(
                     ns, truth.beta, truth.beta_dot, JointState))
+        self._publish_visualization(ns)   # markers and /tf, while subscribed
         self._published_wall = time.monotonic()
         self.waiting = True
 

@@ -7,7 +7,8 @@ Each control period (``sim.control_rate_hz``) at sim time t_k the plant publishe
 ``/paduav/odom`` and ``/paduav/joint_states`` (``SimWorld.sense()``: noisy, UNDELAYED, stamped
 t_k; each subscriber applies its own configured delay), ``/clock`` = t_k and the true state on
 ``/paduav/sim/ground_truth/{odom,joint_states}`` (built and published only while the topic has
-a subscriber, e.g. a recorder). Then:
+a subscriber, e.g. a recorder), and at ``nodes.plant.visualization_rate`` the 3-D view
+(:mod:`paduav_sim.plant_visualization`: markers, ``/tf``, ``/robot_description``). Then:
 
 - lockstep (``nodes.plant.mode: lockstep``, default): it waits until the commands of both
   subplanes stamped t_k have arrived, applies them, advances one control period (physics
@@ -59,6 +60,7 @@ from .plant_lockstep import LockstepProtocol
 from .plant_outputs import from_bag_main, PlantOutputs
 from .plant_params import PLANT_SPECS, world_specs
 from .plant_realtime import RealtimePacing
+from .plant_visualization import PlantVisualization, VIS_SPECS
 from .world import SimWorld
 
 DRAIN_TIME = 0.3  # s (wall), wait for the last desired values before writing the outputs
@@ -66,11 +68,12 @@ EXIT_DIVERGED = 1
 EXIT_ABORTED = 3
 
 
-class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PaduavNode):
+class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PlantVisualization, PaduavNode):
     """The simulated PADUAV as a ROS node (see the module docstring)."""
 
     def __init__(self, **kwargs):
-        super().__init__('plant', vehicle_specs() + world_specs() + PLANT_SPECS, **kwargs)
+        super().__init__('plant', vehicle_specs() + world_specs() + PLANT_SPECS + VIS_SPECS,
+                         **kwargs)
         tree = convert_degrees(tree_from_values({
             **self.values('vehicle.'), **self.values('sim.'), **self.values('delays.'),
             **self.values('noise.'), **self.values('disturbance.')}))
@@ -104,6 +107,7 @@ class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PaduavNode):
                                  self._on_setpoint, qos)
         self.create_subscription(WrenchStamped, TOPICS['force_command'], self._on_force, qos)
         self.create_subscription(WrenchStamped, TOPICS['body_wrench'], self._on_body_wrench, qos)
+        self._init_visualization()   # markers, /tf, /robot_description (plant_visualization)
 
         # run state
         self.k = 0

@@ -53,7 +53,12 @@ RECORD_TOPICS = (
     (TOPICS['command'].format(i=2), 'paduav_msgs/msg/SubplaneCommand'),
     (TOPICS['body_wrench'], 'geometry_msgs/msg/WrenchStamped'),
     (TOPICS['diagnostics'], 'diagnostic_msgs/msg/DiagnosticArray'),
+    # the plant's 3-D view (paduav_sim.plant_visualization), for RViz and Foxglove
+    (TOPICS['visualization'], 'visualization_msgs/msg/MarkerArray'),
+    (TOPICS['robot_description'], 'std_msgs/msg/String'),
+    (TOPICS['tf'], 'tf2_msgs/msg/TFMessage'),      # recorded where tf2_msgs is installed
 )
+LATCHED_TOPICS = (TOPICS['robot_description'],)   # published once: subscribed TRANSIENT_LOCAL
 
 
 def msg_dir():
@@ -106,7 +111,7 @@ try:
     from paduav_control.nodes.base_node import PaduavNode
     from paduav_control.nodes.executors import spin_nodes, split_executor_arg
     from paduav_control.nodes.timing import steady_clock
-    from paduav_control.nodes.topics import data_qos
+    from paduav_control.nodes.topics import data_qos, run_status_qos
 
     class RecorderNode(PaduavNode):
         """Write every message of :data:`RECORD_TOPICS` to a rosbag2 bag (receive time, sim).
@@ -132,15 +137,23 @@ try:
             self._end_seen = None
             self.create_timer(0.05, self._check_drained, clock=steady_clock())
             self._connections = {}
+            skipped = []
             for topic, type_name in topics:
+                try:
+                    cls = _ros_class(type_name)
+                except ImportError:   # e.g. tf2_msgs, which the PyPI wheels lack
+                    skipped.append(f'{topic} ({type_name.split("/")[0]} not installed)')
+                    continue
                 resolved = self.resolve_topic_name(topic)
                 conn = self._writer.add_connection(resolved, type_name, typestore=store)
                 self._connections[resolved] = conn
-                self.create_subscription(_ros_class(type_name), topic,
-                                         lambda data, c=conn: self._write(c, data), qos,
+                self.create_subscription(cls, topic, lambda data, c=conn: self._write(c, data),
+                                         run_status_qos() if topic in LATCHED_TOPICS else qos,
                                          raw=True)
             self.counters['written'] = 0
-            self.get_logger().info(f'recording {len(topics)} topics to {bag} ({storage})')
+            self.get_logger().info(f'recording {len(self._connections)} topics to {bag} '
+                                   f'({storage})' + (f'; not recorded: {", ".join(skipped)}'
+                                                     if skipped else ''))
 
         def _write(self, conn, data):
             stamp = max(0, self.get_clock().now().nanoseconds)

@@ -25,6 +25,9 @@ TOPICS = {
     'ground_truth_joints': '/paduav/sim/ground_truth/joint_states',
     'diagnostics': '/diagnostics',
     'run_finished': '/paduav/sim/run_finished',
+    'visualization': '/paduav/visualization',   # plant: MarkerArray of the vehicle, in world
+    'tf': '/tf',                                 # plant: world -> base_link -> subplane1/2
+    'robot_description': '/robot_description',   # plant: the URDF (latched)
 }
 
 QOS_DEPTH = 10
