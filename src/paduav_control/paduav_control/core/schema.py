@@ -448,6 +448,12 @@ NODES = {
                                    read_only=True),
         'startup_settle': _nonneg('s', 'wall time between a complete graph and the first step',
                                   60.0, read_only=True),
+        'visualization_rate': _nonneg('Hz', 'rate (sim time) of /paduav/visualization and /tf '
+                                      'while they have subscribers; 0 disables both', 1000.0,
+                                      read_only=True),
+        'tf_joints': Key(BOOL, '', 'also publish base_link -> subplane1/2 on /tf (false: '
+                         'robot_state_publisher does, from the ground-truth joint states)',
+                         read_only=True),
     },
 }
 
