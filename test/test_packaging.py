@@ -37,6 +37,10 @@ KEY_MODULES = {
     'python3-pytest': ('pytest', '_pytest'),
     'python3-hypothesis': ('hypothesis',),
     'python3-ruff-pip': ('ruff',),
+    'python3-pandas': ('pandas',),
+    'python3-tqdm': ('tqdm',),
+    'python3-pyarrow-pip': ('pyarrow',),
+    'python3-distributed': ('distributed', 'dask'),
 }
 MODULE_KEY = {m: key for key, modules in KEY_MODULES.items() for m in modules}
 
@@ -47,7 +51,10 @@ NOT_IMPORTED = {}
 # Imports allowed without a declaration, each with its reason (e.g. an optional, lazy import of
 # a workspace package that depends on this one, which cannot be declared without a cycle).
 # package name -> {module: reason}. Keep it empty where possible.
-UNDECLARED_OK = {}
+UNDECLARED_OK = {
+    'paduav_sim': {'dask': 'optional: imported only by `campaign --scheduler` (a Dask '
+                           'cluster); declared as a test dependency (python3-distributed)'},
+}
 
 DEP_TAGS_RUN = ('depend', 'exec_depend')
 DEP_TAGS_TEST = ('test_depend',)

@@ -25,6 +25,7 @@ PLANNED = {
     'paduav_sim': {
         'scenario': 'paduav_sim.scenario',
         'plant_simulator': 'paduav_sim.plant_node',
+        'campaign': 'paduav_sim.campaign',
     },
     'paduav_control': {
         name: f'paduav_control.nodes.{name}' for name in (

@@ -30,6 +30,7 @@ setup(
         # lib/paduav_sim/<executable>, where `ros2 run paduav_sim <executable>` finds it.
         'console_scripts': [
             'scenario = paduav_sim.scenario:main',
+            'campaign = paduav_sim.campaign:main',
             'plant_simulator = paduav_sim.plant_node:main',
         ],
     },

@@ -130,7 +130,7 @@ def make_controller(params, name):
 
 
 def run(scn, controller='singularity_free', params=None, duration=None, seed=0, ideal=False,
-        out_dir=None, plots=True):
+        out_dir=None, plots=True, plant=None):
     """Run a scenario; returns ``(summary dict, table dict of arrays)``.
 
     Parameters
@@ -142,9 +142,11 @@ def run(scn, controller='singularity_free', params=None, duration=None, seed=0, 
     seed : noise and disturbance seed
     ideal : no noise, delays, disturbance or rotor lag
     out_dir : write trajectory.csv, summary.json and plots there when given
+    plant : PaduavParams of the plant's true vehicle and simulator (default: ``params``, the
+        controller's model)
     """
     params = params or load_params()
-    world = SimWorld(params, seed=seed, ideal=ideal)
+    world = SimWorld(plant or params, seed=seed, ideal=ideal)
     ctrl = make_controller(params, controller)
     if hasattr(ctrl, 'reset'):
         ctrl.reset()
