@@ -709,6 +709,7 @@ def run_all(runs, out_dir, workers=1, scheduler=None, progress=True):
     results = {k: v for k, v in done.items() if k in wanted}
     pending = [r for r in runs if r['key'] not in results]
     errors = []
+    first = []      # wall time of each result [s from the start]
     t0 = time.perf_counter()
     bar = tqdm(total=len(runs), initial=len(runs) - len(pending), unit='run',
                disable=not progress, dynamic_ncols=True, desc='campaign')
@@ -722,6 +723,7 @@ def run_all(runs, out_dir, workers=1, scheduler=None, progress=True):
             stream.write('\n')
 
         def on_result(res):
+            first.append(time.perf_counter() - t0)
             if res['error']:
                 errors.append(res)
             else:
@@ -740,7 +742,8 @@ def run_all(runs, out_dir, workers=1, scheduler=None, progress=True):
     elapsed = time.perf_counter() - t0
     stats = {'executed': len(pending), 'skipped': len(runs) - len(pending),
              'failed_to_run': len(errors), 'errors': [e['error'] for e in errors[:5]],
-             'elapsed_s': elapsed, 'workers': workers if not scheduler else None,
+             'elapsed_s': elapsed, 'result_times_s': first,
+             'workers': workers if not scheduler else None,
              'scheduler': scheduler,
              'runs_per_minute': 60.0 * len(pending) / elapsed if pending and elapsed > 0
              else None}

@@ -371,7 +371,7 @@ def test_resume_skips_finished_runs_and_rescoring_needs_no_run(tmp_path, capsys)
 
 
 def test_same_table_with_one_two_workers_and_dask(tmp_path, capsys):
-    from dask.distributed import LocalCluster
+    from distributed import LocalCluster
     spec = _spec(tmp_path, HOVER_SPEC.replace('runs: 3', 'runs: 2'))
     tables = []
     for k, extra in enumerate((['--workers', '1'], ['--workers', '2'])):
