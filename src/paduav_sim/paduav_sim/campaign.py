@@ -900,7 +900,11 @@ def markdown(summary):
 
 
 def plot(df, groups, out_dir):
-    """``success_vs_<parameter>.png`` and ``hist_<metric>.png`` in ``out_dir/plots``."""
+    """``success_vs_<parameter>.png`` and ``hist_<metric>.png`` in ``out_dir/plots``.
+
+    ``success_vs_``: the success rate in quantile bins of the parameter with 95 % Wilson
+    intervals (top) and every run's final position error (bottom), one colour per group.
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -916,9 +920,13 @@ def plot(df, groups, out_dir):
     for col in value_columns(df):
         if df[col].nunique() < 2:
             continue
-        fig, ax = plt.subplots(figsize=(6.4, 4.0))
-        for name in names:
-            sub = df[df['group'] == name][[col, 'pass']].dropna()
+        fig, (ax, ax2) = plt.subplots(2, 1, figsize=(6.4, 6.4), sharex=True)
+        for c, name in enumerate(names):
+            color = f'C{c % 10}'
+            sub = df[df['group'] == name][[col, 'pass', 'final_position_error']].dropna(
+                subset=[col, 'pass'])
+            ax2.scatter(sub[col], sub['final_position_error'], s=10, color=color,
+                        marker='o', alpha=0.7, label=name)
             if sub[col].nunique() < 2:
                 continue
             nbins = int(min(8, max(2, len(sub) // 10), sub[col].nunique()))
@@ -936,12 +944,18 @@ def plot(df, groups, out_dir):
                 ys.append(k / n)
                 err[0].append(k / n - lo)
                 err[1].append(hi - k / n)
-            ax.errorbar(xs, ys, yerr=err, marker='o', capsize=3, label=name)
-        ax.set_xlabel(col)
+            ax.errorbar(xs, ys, yerr=err, marker='o', capsize=3, color=color, label=name)
         ax.set_ylabel('success rate (95 % Wilson)')
         ax.set_ylim(-0.05, 1.05)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
+        for bound in {g['criteria'].get('final_position_error', {}).get('max')
+                      for g in groups} - {None}:
+            ax2.axhline(bound, color='k', linestyle='--', linewidth=1)
+        ax2.set_xlabel(col)
+        ax2.set_ylabel('final position error [m]')
+        ax2.set_yscale('log')
+        ax2.grid(alpha=0.3)
         files.append(_savefig(fig, folder, f'success_vs_{_safe(col)}.png'))
     hist_metrics = ['final_position_error', 'final_x_axis_error_deg', 'max_position_error']
     for g in groups:
