@@ -4,8 +4,9 @@ A generated spec (one group, ``case1`` shortened to ``--duration`` s, paper cond
 ``--runs`` runs) is run by the ``campaign`` executable in a fresh process per setting, each
 into a fresh output directory (nothing resumed): 1 local worker (in-process), 2 local worker
 processes, and optionally (``--dask``) a Dask ``LocalCluster`` of 2 single-threaded worker
-processes started by this script. The settings are interleaved over ``--passes`` passes so that
-a change of the machine's load hits them alike; the table gives each setting's median.
+processes started by this script. The settings are interleaved over ``--passes`` passes, the
+order rotated per pass, so that a change of the machine's load hits them alike; the table gives
+each setting's median.
 
 Measured by the campaign itself (``summary.json``, ``run_stats``): the wall time from the first
 run submitted to the last result written (the spec's expansion and the process start-up are
@@ -71,8 +72,11 @@ def run(runs, duration, passes, dask, timeout):
                          ['--scheduler', cluster.scheduler_address]))
     samples = {name: [] for name, _, _ in settings}
     try:
-        for _ in range(passes):
-            for name, workers, extra in settings:
+        for k in range(passes):
+            # the order rotates per pass, so that a drift of the machine's load over a pass
+            # does not always favour the same setting
+            for name, workers, extra in settings[k % len(settings):] + \
+                    settings[:k % len(settings)]:
                 stats = run_setting(spec, extra, timeout)
                 times = stats['result_times_s']
                 samples[name].append((stats['elapsed_s'], times[workers - 1], times[-1]))
@@ -124,7 +128,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--runs', type=int, default=12)
     parser.add_argument('--duration', type=float, default=10.0, help='simulated s per run')
-    parser.add_argument('--passes', type=int, default=2)
+    parser.add_argument('--passes', type=int, default=3)
     parser.add_argument('--dask', action='store_true', help='also on a Dask LocalCluster')
     parser.add_argument('--timeout', type=float, default=600.0, help='s per setting')
     args = parser.parse_args(argv)
