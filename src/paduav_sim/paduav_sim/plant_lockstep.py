@@ -143,7 +143,8 @@ class LockstepProtocol:
                                    throttle_duration_sec=1.0)
             return
         self.fresh[i] = cmd
-        if self.fresh[1] is not None and self.fresh[2] is not None:
+        if self.fresh[1] is not None and self.fresh[2] is not None and \
+                (self.sitl is None or self.sitl.ready()):   # mavlink: and both setpoints
             self.consecutive_timeouts = 0
             self._step(self.fresh[1], self.fresh[2], True)
 

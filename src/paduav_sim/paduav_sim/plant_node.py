@@ -133,6 +133,14 @@ class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PaduavNode):
 
         self.world.reset(headless.initial_state(self.scn))
         self._prime = self.world.sense()
+        # where the plant takes its actuator inputs from: the commands (direct) or two SITL
+        # autopilots driven by the mavlink_bridge node (plant_sitl)
+        self.sitl = None
+        self._apply, self._advance = self.world.apply, self.world.advance
+        if self.p('nodes.plant.actuation') == 'mavlink':
+            from .plant_sitl import SitlPlantLink
+            self.sitl = SitlPlantLink(self)
+            self._apply, self._advance = self.sitl.apply, self.sitl.advance
         clock = steady_clock()
         self._start_timer = self.create_timer(0.05, self._try_start, clock=clock)
         if self.mode == 'lockstep':
@@ -181,7 +189,7 @@ class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PaduavNode):
         self.waiting = False
         ns = self.current_ns
         self._stepped_ns = ns
-        if self.world.apply(cmd1, cmd2):
+        if self._apply(cmd1, cmd2):
             self.count('commands_applied')
             applied = (cmd1, cmd2)
         else:  # never expected: the commands were validated on receipt
@@ -202,7 +210,7 @@ class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PaduavNode):
         if not self.world.is_finite():
             self._diverge(self.world.t, 'non-finite state')
             return
-        self.world.advance(self.dt)
+        self._advance(self.dt)
         self.k += 1
         if not self.world.is_finite():
             self._diverge(self.world.t, 'non-finite state')
@@ -259,6 +267,8 @@ class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PaduavNode):
             self.wall_end = self.wall_end or time.monotonic()
             self.abort_reason = self.abort_reason or 'interrupted'
             self.write_outputs()
+        if self.sitl is not None:
+            self.sitl.close()
 
 
 def main(args=None):

@@ -70,7 +70,9 @@ class PlantOutputs:
                    controller_errors=0, runner='node_stack', mode=self.mode,
                    aborted=self.aborted, abort_reason=self.abort_reason,
                    steps_per_s=(len(self.records) / wall if wall > 0 else None),
-                   stack_counters=dict(self.counters))
+                   stack_counters=dict(self.counters),
+                   **(self.sitl.summary() if getattr(self, 'sitl', None) else
+                      {'actuation': 'direct'}))
         return out
 
     def write_outputs(self):

@@ -96,4 +96,19 @@ PLANT_SPECS = [
               'and the first step (endpoint matching)', 's', 0.0, 60.0, read_only=True),
     ParamSpec('nodes.plant.stop_on_divergence', True, 'end the run on divergence like the '
               'headless runner', read_only=True),
+    # --actuation mavlink (paduav_sim.sitl, plant_sitl): two PX4 SITL instances in the plant
+    ParamSpec('nodes.plant.actuation', 'direct', 'direct (the commands act on the plant) or '
+              'mavlink (the mavlink_bridge node drives two simulated PX4 over UDP)', '',
+              choices=('direct', 'mavlink'), read_only=True),
+    ParamSpec('nodes.plant.profile', 'attitude_thrust', 'mavlink: the bridge profile', '',
+              choices=('attitude_thrust', 'rates_thrust', 'actuator_controls'),
+              read_only=True),
+    ParamSpec('nodes.plant.tune', 'stock', 'mavlink: the tune of config/autopilot.yaml',
+              read_only=True),
+    ParamSpec('nodes.plant.sitl_port1', 14540, "mavlink: UDP port of the bridge's subplane 1 "
+              'link (udpin on 127.0.0.1)', '', 1, 65535, read_only=True),
+    ParamSpec('nodes.plant.sitl_port2', 14541, "mavlink: UDP port of the bridge's subplane 2 "
+              'link', '', 1, 65535, read_only=True),
+    ParamSpec('nodes.plant.bridge_node', '/mavlink_bridge', 'mavlink: the bridge node whose '
+              'set_offboard and arm services engage the autopilots', read_only=True),
 ]

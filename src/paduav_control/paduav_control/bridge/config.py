@@ -89,6 +89,8 @@ class BridgeConfig:
     offboard_loss_timeout_s: float = 1.0
     heading_alignment: str = 'rotate'
     max_heading_offset: float = math.radians(10.0)
+    setpoint_time: str = 'clock'
+    clock: str = 'steady'
     subplanes: list = field(default_factory=list)
 
 
@@ -164,13 +166,19 @@ KNOWN_SUBPLANE_KEYS = {
     'torque_max_nm', 'thrust_calibration', 'signing_key_file', 'signing_link_id',
     'allow_unsigned', 'limits', 'failsafe_mode', 'rate_feedforward',
 }
+# time_boot_ms of a setpoint: the bridge's clock, or the stamp of the command it encodes
+# (simulation: the lockstep plant keys each setpoint on its step, paduav_sim.sitl)
+SETPOINT_TIMES = ('clock', 'command_stamp')
+# the bridge's clock: steady (wall), or lockstep (a simulation in lockstep: the wall clock until
+# /clock starts moving, then the simulation time; mavlink_bridge.LockstepClock)
+CLOCKS = ('steady', 'lockstep')
 KNOWN_TOP_KEYS = {
     'stream_rate_hz', 'send_on_arrival', 'max_send_rate_hz', 'heartbeat_rate_hz',
     'command_timeout_s', 'heartbeat_timeout_s', 'body_attitude_timeout_s', 'ack_timeout_s',
     'command_retries', 'mode_confirm_timeout_s', 'max_off_axis', 'status_rate_hz', 'subplane1',
     'subplane2', 'config_file', 'use_sim_time', 'silence_timeout_s', 'attitude_rate_hz',
     'sys_status_rate_hz', 'failsafe_policy', 'offboard_loss_timeout_s', 'heading_alignment',
-    'max_heading_offset', 'vehicle_file',
+    'max_heading_offset', 'vehicle_file', 'setpoint_time', 'clock',
 }
 
 
@@ -352,6 +360,8 @@ def config_from_tree(tree, base_dir=None):
         heading_alignment=_str(tree, 'heading_alignment', 'rotate', name, HEADING_ALIGNMENTS),
         max_heading_offset=_num(tree, 'max_heading_offset', math.radians(10.0), name, 0.0,
                                 math.pi),
+        setpoint_time=_str(tree, 'setpoint_time', 'clock', name, SETPOINT_TIMES),
+        clock=_str(tree, 'clock', 'steady', name, CLOCKS),
     )
     if cfg.silence_timeout_s < 3.0 / cfg.attitude_rate_hz:
         raise ConfigError(f'{name}.silence_timeout_s: must cover three ATTITUDE_QUATERNION '

@@ -133,12 +133,15 @@ class SetpointStream:
 
     def _setpoint_message(self, s, now):
         cfg = self.cfg
+        usec, ms = int((now - self.t0) * 1e6), self.time_boot_ms(now)
+        if self.bcfg.setpoint_time == 'command_stamp' and self.command is not None:
+            usec = int(round(float(self.command.t) * 1e6))   # the command's stamp
+            ms = int(round(float(self.command.t) * 1e3)) & 0xFFFFFFFF
         if s.kind == sp.KIND_ACTUATOR:
             return self.mav.set_actuator_control_target_encode(
-                int((now - self.t0) * 1e6), 0, cfg.target_system, cfg.target_component,
-                [float(c) for c in s.controls])
+                usec, 0, cfg.target_system, cfg.target_component, [float(c) for c in s.controls])
         return self.mav.set_attitude_target_encode(
-            self.time_boot_ms(now), cfg.target_system, cfg.target_component, s.type_mask,
+            ms, cfg.target_system, cfg.target_component, s.type_mask,
             [float(c) for c in s.q], float(s.rates[0]), float(s.rates[1]), float(s.rates[2]),
             float(s.thrust))
 

@@ -35,6 +35,7 @@ import math
 import os
 import sys
 import threading
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: I100
 from nav_msgs.msg import Odometry
@@ -111,7 +112,55 @@ def msg_to_command(msg, subplane):
         torque=np.array([msg.torque.x, msg.torque.y, msg.torque.z]),
         beta_d=float(msg.joint_angle_desired), beta_dot_d=float(msg.joint_rate_desired),
         q_d=np.array([q.x, q.y, q.z, q.w]), omega_d=np.array([w.x, w.y, w.z]),
-        saturated=bool(msg.saturated))
+        saturated=bool(msg.saturated),
+        t=msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+
+
+class LockstepClock:
+    """The bridge's clock [s] against a simulation in lockstep (``clock: lockstep``).
+
+    The wall (steady) clock until the simulation time of ``ros_clock`` (``use_sim_time``)
+    first moves past the first value it had (before the flight: links, parameters, arming and
+    offboard entry in real time); from then on the simulation time plus a fixed offset, so
+    that the clock is continuous and every supervision timeout, stream period and command
+    staleness of the flight is measured in simulation time, as the simulated autopilots
+    measure theirs: a simulation that pauses (the plant waiting for its commands) pauses the
+    bridge too. While paused it creeps on with the wall clock by at most half the last
+    simulation step, so that a send held back by ``max_send_rate_hz`` still leaves; the value
+    never goes back.
+    """
+
+    def __init__(self, ros_clock, steady=time.monotonic):
+        self.ros_clock = ros_clock
+        self.steady = steady
+        self.offset = None
+        self.t_first = None
+        self.t_last = None
+        self.wall_last = 0.0
+        self.sim_step = 0.0
+        self.value = -math.inf
+        self._lock = threading.Lock()
+
+    def __call__(self):
+        t_sim = self.ros_clock.now().nanoseconds * 1e-9
+        with self._lock:
+            wall = self.steady()
+            if self.offset is None:
+                if self.t_first is None:
+                    self.t_first = t_sim
+                if t_sim <= self.t_first:
+                    self.value = max(self.value, wall)
+                    return self.value
+                self.offset = wall - t_sim
+                self.t_last, self.wall_last = t_sim, wall
+                self.sim_step = t_sim - self.t_first
+            if t_sim > self.t_last:   # a late /clock (a step published again) is no news
+                self.sim_step = t_sim - self.t_last
+                self.t_last, self.wall_last = t_sim, wall
+            t_sim = self.t_last
+            creep = min(wall - self.wall_last, 0.5 * self.sim_step)
+            self.value = max(self.value, self.offset + t_sim + creep)
+            return self.value
 
 
 class MavlinkBridgeNode(Node):
@@ -131,7 +180,8 @@ class MavlinkBridgeNode(Node):
         if not self.has_parameter('config_file'):
             self.declare_parameter('config_file', default_bridge_config())
         self.cfg = self._load_config() if bridge is None else bridge.cfg
-        self.bridge = bridge or Bridge(self.cfg)
+        self.bridge = bridge or Bridge(self.cfg, **(
+            {'clock': LockstepClock(self.get_clock())} if self.cfg.clock == 'lockstep' else {}))
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         data_group = MutuallyExclusiveCallbackGroup()

@@ -73,6 +73,13 @@ def build_parser():
     ap.add_argument('--domain-id', type=int, default=None, help='ROS_DOMAIN_ID for the run')
     ap.add_argument('--command-timeout', type=float, default=None,
                     help='lockstep: wall seconds to wait for a command [s]')
+    ap.add_argument('--actuation', default='direct', choices=('direct', 'mavlink'),
+                    help='direct: the commands act on the plant; mavlink: through the '
+                    'mavlink_bridge node to two simulated PX4 over UDP (paduav_sim.sitl)')
+    ap.add_argument('--profile', default='attitude_thrust',
+                    choices=('attitude_thrust', 'rates_thrust', 'actuator_controls'),
+                    help='bridge output profile (with --actuation mavlink)')
+    ap.add_argument('--tune', default='stock', help='autopilot tune in config/autopilot.yaml')
     ap.add_argument('--ros-arg', action='append', default=[], metavar='ARG',
                     help='extra --ros-args argument for every node (repeatable), '
                          'e.g. --ros-arg=-p --ros-arg=gains.k_p:=1.5')
@@ -122,12 +129,17 @@ def process_commands(opts, python=None):
         apply_config_defaults(opts)
     common = common_ros_args(opts)
     plant = plant_ros_args(opts)
+    sitl_procs = []
+    if getattr(opts, 'actuation', 'direct') == 'mavlink':   # the bridge drives the autopilots
+        from paduav_sim.sitl import stack_processes
+        bridge, sitl_args = stack_processes(opts, python)
+        plant, sitl_procs = plant + sitl_args, [bridge]
     if opts.composed:
         argv = [python, '-m', 'paduav_sim.plant_node', '--composed', '--executor',
                 opts.executor]
         if opts.record:
             argv += ['--record', os.path.abspath(opts.record), '--bag-storage', opts.bag_storage]
-        return [('composed', argv + ['--ros-args'] + common + plant)]
+        return [('composed', argv + ['--ros-args'] + common + plant)] + sitl_procs
     procs = []
     for name, module, extra in NODE_MODULES:
         argv = [python, '-m', module, '--executor', opts.executor, '--ros-args',
@@ -135,6 +147,7 @@ def process_commands(opts, python=None):
         if name in ('plant', 'reference'):
             argv += plant
         procs.append((name, argv))
+    procs += sitl_procs
     if opts.record:
         procs.append(('recorder', [python, '-m', 'paduav_control.nodes.recording', 'record',
                                    '--bag', os.path.abspath(opts.record),
