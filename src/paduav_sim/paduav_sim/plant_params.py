@@ -109,6 +109,13 @@ PLANT_SPECS = [
               'link (udpin on 127.0.0.1)', '', 1, 65535, read_only=True),
     ParamSpec('nodes.plant.sitl_port2', 14541, "mavlink: UDP port of the bridge's subplane 2 "
               'link', '', 1, 65535, read_only=True),
+    ParamSpec('nodes.plant.sitl_fault', 'none', 'mavlink: fault injected into one autopilot '
+              '(tests of the bridge policy)', '',
+              choices=('none', 'mode_change', 'reboot', 'silent', 'disarm'), read_only=True),
+    ParamSpec('nodes.plant.sitl_fault_subplane', 1, 'mavlink: the subplane of the fault', '',
+              1, 2, read_only=True),
+    ParamSpec('nodes.plant.sitl_fault_time', 1.0, 'mavlink: sim time of the fault', 's', 0.0,
+              1e6, read_only=True),
     ParamSpec('nodes.plant.bridge_node', '/mavlink_bridge', 'mavlink: the bridge node whose '
               'set_offboard and arm services engage the autopilots', read_only=True),
 ]

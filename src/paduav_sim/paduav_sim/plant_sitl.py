@@ -22,6 +22,7 @@ import time
 from std_srvs.srv import Trigger
 
 from paduav_control.nodes.timing import steady_clock
+from paduav_msgs.msg import BridgeStatus
 
 from .sitl import SitlAutopilots
 
@@ -38,6 +39,13 @@ class SitlPlantLink:
         ports = [int(node.p(f'nodes.plant.sitl_port{i}')) for i in (1, 2)]
         self.aps = SitlAutopilots(node.world, ports, node.p('nodes.plant.profile'),
                                   node.p('nodes.plant.tune'), seed=node.seed)
+        fault = node.p('nodes.plant.sitl_fault')
+        if fault != 'none':
+            self.aps.schedule_fault(fault, int(node.p('nodes.plant.sitl_fault_subplane')),
+                                    float(node.p('nodes.plant.sitl_fault_time')))
+        for i in (1, 2):
+            node.create_subscription(BridgeStatus, f'/paduav/subplane{i}/bridge_status',
+                                     lambda msg, i=i: self._on_status(i, msg), 10)
         bridge = node.p('nodes.plant.bridge_node')
         self._clients = {name: node.create_client(Trigger, f'{bridge}/{name}')
                          for name in ('set_offboard', 'arm')}
@@ -81,6 +89,17 @@ class SitlPlantLink:
         self._drained.set()
         self._thread.join(1.0)
         self.aps.close()
+
+    def _on_status(self, i, msg):
+        """The bridge's status: a subplane it does not stream to is not waited for."""
+        released = bool(msg.safe_action_active and not msg.streaming and self.aps.flying)
+        if released != self.aps.released[i - 1]:
+            self.aps.released[i - 1] = released
+            self.node.get_logger().warn(
+                f'subplane {i}: bridge {"stopped" if released else "resumed"} streaming '
+                f'({msg.safe_reason or "fresh commands"}): the step '
+                f'{"no longer waits" if released else "waits again"} for its setpoint')
+        self._try_step()
 
     # ---------------------------------------------------------------- input and protocol
     def _wait_input(self):

@@ -40,6 +40,7 @@ from .autopilot.chain import AutopilotActuation
 from .autopilot.params import load_autopilot_params
 
 SETPOINT_MESSAGES = ('SET_ATTITUDE_TARGET', 'SET_ACTUATOR_CONTROL_TARGET')
+FAULTS = ('mode_change', 'reboot', 'silent', 'disarm')
 
 
 def setpoint_from_message(msg):
@@ -97,6 +98,36 @@ class SitlAutopilots:
         self.flown = [0, 0]
         self.not_flown = [0, 0]
         self._omega = [np.zeros(3), np.zeros(3)]
+        self.released = [False, False]    # the bridge says it is not streaming (safe action)
+        self.fault = None                 # (kind, subplane, t) to inject
+        self.fault_done = None            # sim time it was injected
+
+    def schedule_fault(self, kind, subplane, t):
+        """Inject a fault into subplane ``subplane``'s autopilot at simulation time ``t`` [s].
+
+        ``kind``: ``mode_change`` (the pilot's switch to POSCTL), ``reboot`` (silent for 2 s,
+        then boots disarmed), ``silent`` (sends nothing from then on) or ``disarm`` (the
+        autopilot disarms itself, e.g. a failure detector).
+        """
+        if kind not in FAULTS or subplane not in (1, 2):
+            raise ValueError(f'fault must be one of {", ".join(FAULTS)} on subplane 1 or 2')
+        self.fault = (kind, int(subplane), float(t))
+
+    def _inject(self):
+        kind, i, t = self.fault
+        if self.fault_done is not None or self.world.t < t - 1e-9:
+            return
+        sim, now = self.sims[i - 1], self.now()
+        if kind == 'mode_change':
+            sim.rc_mode_change('POSCTL', now)
+        elif kind == 'reboot':
+            sim.reboot(2.0, now)
+        elif kind == 'silent':
+            sim.silent = True
+        else:
+            sim.armed = False
+            sim.send_heartbeat()
+        self.fault_done = self.world.t
 
     # ---------------------------------------------------------------- clock and I/O
     def now(self):
@@ -149,7 +180,17 @@ class SitlAutopilots:
         if not self.flying and not self.engaged():
             return False
         k = key_ms(ns)
-        return all(key == k for key in self.keys)
+        return all(key == k or not self.waits_for(i) for i, key in enumerate(self.keys))
+
+    def waits_for(self, i):
+        """True when a setpoint for subplane ``i`` (0, 1) is to be expected at each step.
+
+        Not when its autopilot flies none (disarmed, out of OFFBOARD, rebooting) or the bridge
+        has said it stopped streaming to it (:attr:`released`, its safe action after a fault).
+        """
+        sim = self.sims[i]
+        return (not self.released[i] and sim.down_until is None
+                and sim.flown_setpoint() is not None)
 
     def start_flight(self):
         """From now on the autopilots' clock is the simulation time (plus the offset)."""
@@ -166,10 +207,11 @@ class SitlAutopilots:
         first = not self.flying
         self.start_flight()
         t = self.world.t
+        k = key_ms(round(t * 1e9))
         for i, (sim, fc) in enumerate(zip(self.sims, self.chain.fcs)):
             fc.set_armed(sim.armed)
             sp = self.pending[i]
-            if sim.flown_setpoint() is None or sp is None:
+            if sim.flown_setpoint() is None or sp is None or self.keys[i] != k:
                 self.not_flown[i] += 1
                 continue
             if first:   # start airborne: rotors spun up to the first thrust, as the chain does
@@ -183,6 +225,8 @@ class SitlAutopilots:
         """Advance the plant and the flight controllers, then step the protocol (``_advance``)."""
         world = self.world
         self.chain.advance(duration)
+        if self.fault is not None:
+            self._inject()
         _, _, _, omega, beta, beta_dot = world.state_lists()
         w = np.array(omega)
         for i in range(2):
@@ -193,6 +237,9 @@ class SitlAutopilots:
         """``summary.json`` additions: the chain's figures and the protocol's."""
         out = self.chain.summary()
         out['actuation'] = 'mavlink'
+        out['companion_rate_feedback'] = False   # not in the bridge (docs/sitl.md)
+        out['injected_fault'] = None if self.fault is None else {
+            'kind': self.fault[0], 'subplane': self.fault[1], 'at_s': self.fault_done}
         for i, (sim, sub) in enumerate(zip(self.sims, out['subplanes'])):
             sub.update(protocol_mode=sim.mode, armed=bool(sim.armed),
                        steps_flown=self.flown[i], steps_not_flown=self.not_flown[i],

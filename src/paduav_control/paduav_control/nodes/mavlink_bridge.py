@@ -215,6 +215,8 @@ class MavlinkBridgeNode(Node):
         self._last_counts = {}
         self._last_diag_t = None
         self._last_safe = {1: None, 2: None}
+        self._command_stamp = {1: -math.inf, 2: -math.inf}
+        self.commands_out_of_order = {1: 0, 2: 0}
         self._diag_lock = threading.Lock()
         self.bridge.fault_listeners.append(self._on_fault)
         self.bridge.start()
@@ -250,7 +252,17 @@ class MavlinkBridgeNode(Node):
         return self.bridge.clock()
 
     def _on_command(self, msg, i):
-        reason = self.bridge.link(i).submit_command(msg_to_command(msg, i), self._now())
+        cmd = msg_to_command(msg, i)
+        if cmd.t < self._command_stamp[i]:
+            # Stamped before the newest command: a late duplicate (a step the controllers
+            # answered again), never a newer command, so it must not replace it.
+            self.commands_out_of_order[i] += 1
+            self.get_logger().warn(f'subplane {i}: command stamped {cmd.t:.3f} s dropped '
+                                   f'(newest {self._command_stamp[i]:.3f} s)',
+                                   throttle_duration_sec=1.0)
+            return
+        self._command_stamp[i] = cmd.t
+        reason = self.bridge.link(i).submit_command(cmd, self._now())
         if reason is not None:
             self.get_logger().warn(f'subplane {i}: command rejected: {reason}',
                                    throttle_duration_sec=1.0)
@@ -385,6 +397,7 @@ class MavlinkBridgeNode(Node):
                 'rx_bad': st.rx_bad, 'rx_errors': st.rx_errors,
                 'commands_received': st.commands_received,
                 'commands_rejected': st.commands_rejected,
+                'commands_out_of_order': self.commands_out_of_order[i],
                 'setpoints_sent': st.setpoints_sent, 'saturations': st.saturations,
                 'link_down_events': st.link_down_events,
                 'joint_angle_estimate': st.joint_angle_estimate,
