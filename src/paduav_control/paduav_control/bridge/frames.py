@@ -188,3 +188,54 @@ def joint_angle_estimate(q_world_body, q_world_subplane):
     beta = math.atan2(r_rel[0, 2] - r_rel[2, 0], r_rel[0, 0] + r_rel[2, 2])
     off_axis = rotation_angle(ry(beta).T @ r_rel)
     return beta, off_axis
+
+
+# --------------------------------------------------------------------------- odometry
+def odometry_to_mavlink(p_enu, q_enu_flu, v_flu, w_flu):
+    """ROS odometry -> the fields of a MAVLink ODOMETRY (issue 15: the centre autopilot).
+
+    Parameters
+    ----------
+    p_enu : (3,) position [m; world ENU]
+    q_enu_flu : (4,) attitude FLU -> ENU (x, y, z, w)
+    v_flu, w_flu : (3,) linear [m/s] and angular [rad/s] velocity in the body frame FLU
+        (nav_msgs/Odometry's twist, REP-105)
+
+    Returns
+    -------
+    p_ned : (3,) position [m; MAV_FRAME_LOCAL_NED]
+    q : (4,) attitude FRD -> NED (w, x, y, z), the ODOMETRY ``q``
+    v_frd, w_frd : (3,) velocities in MAV_FRAME_BODY_FRD
+    """
+    return (vec_enu_to_ned(p_enu), mavlink_q_from_ros(q_enu_flu), vec_flu_to_frd(v_flu),
+            vec_flu_to_frd(w_flu))
+
+
+def odometry_from_mavlink(p_ned, q_wxyz, v_frd, w_frd):
+    """The inverse of :func:`odometry_to_mavlink`: ``(p_enu, q_enu_flu xyzw, v_flu, w_flu)``."""
+    return (vec_ned_to_enu(p_ned), ros_q_from_mavlink(q_wxyz), vec_frd_to_flu(v_frd),
+            vec_frd_to_flu(w_frd))
+
+
+def covariance_from_urt(urt):
+    """ODOMETRY's 21-element upper-right triangle (row-major) -> symmetric (6, 6) matrix."""
+    c = np.zeros((6, 6))
+    c[np.triu_indices(6)] = np.asarray(urt, dtype=float)
+    return c + np.triu(c, 1).T
+
+
+def covariance_to_urt(c):
+    """Symmetric (6, 6) matrix -> ODOMETRY's 21-element upper-right triangle (row-major)."""
+    return np.asarray(c, dtype=float)[np.triu_indices(6)]
+
+
+def covariance_between(c, t):
+    """(6, 6) covariance of a (translation, rotation) pair re-expressed by rotation ``t`` (3, 3).
+
+    ``blkdiag(t, t) C blkdiag(t, t)^T``: ``t = T_NED_ENU`` for the pose (position and the
+    rotation vector about world axes), ``T_FLU_FRD`` for the body twist. Both are their own
+    inverse, so the same call converts either way.
+    """
+    b = np.zeros((6, 6))
+    b[:3, :3] = b[3:, 3:] = t
+    return b @ np.asarray(c, dtype=float) @ b.T
