@@ -56,6 +56,7 @@ setup(
             'joint_tracker = paduav_control.nodes.joint_tracker:main',
             'stack = paduav_control.nodes.stack:main',
             'mavlink_bridge = paduav_control.nodes.mavlink_bridge:main',
+            'mavlink_odometry = paduav_control.nodes.mavlink_odometry:main',
         ],
     },
 )

@@ -116,6 +116,12 @@ PLANT_SPECS = [
               1, 2, read_only=True),
     ParamSpec('nodes.plant.sitl_fault_time', 1.0, 'mavlink: sim time of the fault', 's', 0.0,
               1e6, read_only=True),
+    ParamSpec('nodes.plant.odom_source', 'plant', 'mavlink: plant (the plant publishes '
+              '/paduav/odom) or mavlink (the centre autopilot sends ODOMETRY to the '
+              'mavlink_odometry node, which publishes it)', '', choices=('plant', 'mavlink'),
+              read_only=True),
+    ParamSpec('nodes.plant.odom_port', 14542, "mavlink: UDP port of mavlink_odometry's udpin",
+              '', 1, 65535, read_only=True),
     ParamSpec('nodes.plant.bridge_node', '/mavlink_bridge', 'mavlink: the bridge node whose '
               'set_offboard and arm services engage the autopilots', read_only=True),
 ]

@@ -15,13 +15,17 @@
   once both autopilots report armed and in OFFBOARD.
 """
 
+import math
 import select
+import socket
 import threading
 import time
 
+from pymavlink.dialects.v20 import common as mavlink2
 from std_srvs.srv import Trigger
 
-from paduav_control.nodes.timing import steady_clock
+from paduav_control.nodes.mavlink_odometry import odometry_fields
+from paduav_control.nodes.timing import stamp_to_ns, steady_clock
 from paduav_msgs.msg import BridgeStatus
 
 from .sitl import SitlAutopilots
@@ -46,6 +50,8 @@ class SitlPlantLink:
         for i in (1, 2):
             node.create_subscription(BridgeStatus, f'/paduav/subplane{i}/bridge_status',
                                      lambda msg, i=i: self._on_status(i, msg), 10)
+        if node.p('nodes.plant.odom_source') == 'mavlink':   # the centre autopilot
+            node._pub_odom = CentreOdometry(node, int(node.p('nodes.plant.odom_port')))
         bridge = node.p('nodes.plant.bridge_node')
         self._clients = {name: node.create_client(Trigger, f'{bridge}/{name}')
                          for name in ('set_offboard', 'arm')}
@@ -131,6 +137,12 @@ class SitlPlantLink:
         if not self.aps.flying and n.waiting and n.k == 0:
             self._engage()
         self._try_step()
+        if n.waiting and self.aps.flying and time.monotonic() - n._published_wall > 0.4:
+            self.node.get_logger().warn(
+                f'waiting at t = {n.world.t:.3f} s: setpoint keys {self.aps.keys} '
+                f'(step {n.current_ns / 1e6:.0f} ms), waited for '
+                f'{[self.aps.waits_for(i) for i in (0, 1)]}, commands '
+                f'{[n.fresh[i] is not None for i in (1, 2)]}', throttle_duration_sec=1.0)
 
     def _engage(self):
         n = self.node
@@ -177,3 +189,62 @@ class SitlPlantLink:
                 log.warn(f'bridge {name} refused: {res.message}; again in {RETRY_S:g} s')
             self.state = f'{name} refused'
             self._next_try = time.monotonic() + RETRY_S
+
+
+class CentreOdometry:
+    """The centre flight controller's ODOMETRY, in place of the plant's ``/paduav/odom``.
+
+    Stands in for the plant's odometry publisher (same ``publish``, ``topic_name`` and
+    subscription count, so the lockstep protocol, its re-sends included, is unchanged): each
+    step's sample (``SimWorld.sense()``: noisy, stamped t_k) leaves as a MAVLink ODOMETRY of
+    system 3 to ``mavlink_odometry`` on ``127.0.0.1:port`` (``time_usec`` = t_k; pose NED, twist
+    FRD, covariances = the plant's noise variances), which publishes ``/paduav/odom``. The
+    priming sample (stamped -100 s, a simulation artefact no autopilot sends) stays on ROS.
+    """
+
+    def __init__(self, node, port):
+        self.ros = node._pub_odom
+        self.topic_name = self.ros.topic_name
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(('127.0.0.1', 0))
+        self.peer = ('127.0.0.1', port)
+        self.mav = mavlink2.MAVLink(_Writer(self), srcSystem=3, srcComponent=1)
+        att = math.radians(float(node.p('noise.attitude_deg')))
+        pos, vel, rate = (float(node.p(f'noise.{k}'))
+                          for k in ('position', 'velocity', 'angular_velocity'))
+        self.pose_var = [pos ** 2] * 3 + [att ** 2] * 3
+        self.twist_var = [vel ** 2] * 3 + [rate ** 2] * 3
+        self.sent = 0
+
+    def get_subscription_count(self):
+        """Subscribers of ``/paduav/odom``."""
+        return self.ros.get_subscription_count()
+
+    def publish(self, msg):
+        """Send the sample ``msg`` (nav_msgs/Odometry) as ODOMETRY (the priming one on ROS)."""
+        ns = stamp_to_ns(msg.header.stamp)
+        if ns < 0:
+            self.ros.publish(msg)
+            return
+        pp, po = msg.pose.pose.position, msg.pose.pose.orientation
+        tl, ta = msg.twist.twist.linear, msg.twist.twist.angular
+        p, q, v, w, pose_cov, vel_cov = odometry_fields(
+            [pp.x, pp.y, pp.z], [po.x, po.y, po.z, po.w], [tl.x, tl.y, tl.z],
+            [ta.x, ta.y, ta.z], self.pose_var, self.twist_var)
+        self.mav.odometry_send(
+            ns // 1000, mavlink2.MAV_FRAME_LOCAL_NED, mavlink2.MAV_FRAME_BODY_FRD,
+            *[float(c) for c in p], [float(c) for c in q], *[float(c) for c in v],
+            *[float(c) for c in w], [float(c) for c in pose_cov], [float(c) for c in vel_cov],
+            0, mavlink2.MAV_ESTIMATOR_TYPE_VIO, 100)
+        self.sent += 1
+
+
+class _Writer:
+    def __init__(self, owner):
+        self.owner = owner
+
+    def write(self, buf):
+        try:
+            self.owner.sock.sendto(buf, self.owner.peer)
+        except OSError:
+            pass

@@ -308,14 +308,18 @@ def bridge_ros_args(profile, tune, ports, host='127.0.0.1', autopilot_config=Non
 def stack_processes(opts, python):
     """The extra process and plant arguments of ``stack --actuation mavlink``.
 
-    Returns ``(bridge_process, plant_args)``: ``('mavlink_bridge', argv)`` and the plant's
-    ``-p`` arguments (actuation, profile, tune, the two ports).
+    Returns ``(processes, plant_args)``: ``[('mavlink_bridge', argv), ('mavlink_odometry',
+    argv)]`` and the plant's ``-p`` arguments (actuation, profile, tune, odometry from the
+    centre autopilot, the three ports).
     """
-    ports = free_udp_ports(2)
+    ports = free_udp_ports(3)
     bridge = [python, '-m', 'paduav_control.nodes.mavlink_bridge', '--ros-args',
-              '-p', 'use_sim_time:=true'] + bridge_ros_args(opts.profile, opts.tune, ports)
+              '-p', 'use_sim_time:=true'] + bridge_ros_args(opts.profile, opts.tune, ports[:2])
+    odometry = [python, '-m', 'paduav_control.nodes.mavlink_odometry', '--ros-args',
+                '-p', 'use_sim_time:=true', '-p', f'url:=udpin:127.0.0.1:{ports[2]}']
     plant = ['-p', 'nodes.plant.actuation:=mavlink', '-p', f'nodes.plant.profile:={opts.profile}',
-             '-p', f'nodes.plant.tune:={opts.tune}']
+             '-p', f'nodes.plant.tune:={opts.tune}', '-p', 'nodes.plant.odom_source:=mavlink',
+             '-p', f'nodes.plant.odom_port:={ports[2]}']
     for i, port in zip((1, 2), ports):
         plant += ['-p', f'nodes.plant.sitl_port{i}:={port}']
-    return ('mavlink_bridge', bridge), plant
+    return [('mavlink_bridge', bridge), ('mavlink_odometry', odometry)], plant

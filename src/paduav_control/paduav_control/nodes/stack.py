@@ -132,8 +132,8 @@ def process_commands(opts, python=None):
     sitl_procs = []
     if getattr(opts, 'actuation', 'direct') == 'mavlink':   # the bridge drives the autopilots
         from paduav_sim.sitl import stack_processes
-        bridge, sitl_args = stack_processes(opts, python)
-        plant, sitl_procs = plant + sitl_args, [bridge]
+        sitl_procs, sitl_args = stack_processes(opts, python)
+        plant = plant + sitl_args
     if opts.composed:
         argv = [python, '-m', 'paduav_sim.plant_node', '--composed', '--executor',
                 opts.executor]
