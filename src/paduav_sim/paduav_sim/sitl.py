@@ -291,7 +291,6 @@ def bridge_ros_args(profile, tune, ports, host='127.0.0.1', autopilot_config=Non
     heading = 'rotate' if (tune_obj.companion_heading_alignment
                            and profile == 'attitude_thrust') else 'off'
     args = ['-p', 'setpoint_time:=command_stamp', '-p', 'clock:=lockstep',
-            '-p', 'max_send_rate_hz:=1000.0',
             '-p', f"heading_alignment:='{heading}'",
             '-p', f'offboard_loss_timeout_s:={float(params.offboard.com_of_loss_t)!r}']
     for i, port in zip((1, 2), ports):

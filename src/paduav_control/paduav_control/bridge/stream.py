@@ -74,7 +74,11 @@ class SetpointStream:
         timer, moved to the end of that gap (the newest command then goes out).
         """
         gap = 1.0 / self.bcfg.max_send_rate_hz
-        if self.last_stream_t is not None and now - self.last_stream_t < gap:
+        # clock: lockstep (a simulation): the clock stands still while the simulation waits
+        # for this very setpoint, and the simulation paces the commands (one per step), so the
+        # cap is not applied: it could only hold the setpoint back for good.
+        if self.last_stream_t is not None and now - self.last_stream_t < gap and \
+                self.bcfg.clock != 'lockstep':
             self.next_stream_t = min(self.next_stream_t, self.last_stream_t + gap)
             return
         self._stream(now)

@@ -125,9 +125,7 @@ class LockstepClock:
     that the clock is continuous and every supervision timeout, stream period and command
     staleness of the flight is measured in simulation time, as the simulated autopilots
     measure theirs: a simulation that pauses (the plant waiting for its commands) pauses the
-    bridge too. While paused it creeps on with the wall clock by at most half the last
-    simulation step, so that a send held back by ``max_send_rate_hz`` still leaves; the value
-    never goes back.
+    bridge too. A late ``/clock`` (a step published again) never moves it back.
     """
 
     def __init__(self, ros_clock, steady=time.monotonic):
@@ -135,31 +133,21 @@ class LockstepClock:
         self.steady = steady
         self.offset = None
         self.t_first = None
-        self.t_last = None
-        self.wall_last = 0.0
-        self.sim_step = 0.0
         self.value = -math.inf
         self._lock = threading.Lock()
 
     def __call__(self):
         t_sim = self.ros_clock.now().nanoseconds * 1e-9
         with self._lock:
-            wall = self.steady()
             if self.offset is None:
+                wall = self.steady()
                 if self.t_first is None:
                     self.t_first = t_sim
                 if t_sim <= self.t_first:
                     self.value = max(self.value, wall)
                     return self.value
-                self.offset = wall - t_sim
-                self.t_last, self.wall_last = t_sim, wall
-                self.sim_step = t_sim - self.t_first
-            if t_sim > self.t_last:   # a late /clock (a step published again) is no news
-                self.sim_step = t_sim - self.t_last
-                self.t_last, self.wall_last = t_sim, wall
-            t_sim = self.t_last
-            creep = min(wall - self.wall_last, 0.5 * self.sim_step)
-            self.value = max(self.value, self.offset + t_sim + creep)
+                self.offset = max(self.value, wall) - t_sim
+            self.value = max(self.value, self.offset + t_sim)
             return self.value
 
 
