@@ -28,6 +28,10 @@
     heading_alignment: rotate     # rotate (q_d into each autopilot's heading) |
                                   # external_heading (body yaw sent as ODOMETRY) | off
     max_heading_offset_deg: 10.0  # deg, set_offboard refused beyond (or while unknown)
+    setpoint_time: clock          # time_boot_ms of the setpoints: clock (the bridge's) |
+                                  # command_stamp (the command's stamp: lockstep SITL key)
+    clock: steady                 # steady (wall) | lockstep (SITL: wall time until /clock
+                                  # moves, then sim time; docs/sitl.md)
     vehicle_file: ''              # paduav.yaml for hover_thrust_n (default: next to this file,
                                   # else the installed config/paduav.yaml)
     subplane1:
