@@ -266,8 +266,12 @@ class MavlinkBridgeNode(Node):
         except Exception as exc:  # noqa: BLE001 - a service must answer
             ok, message = False, f'internal error: {exc!r}'
         response.success, response.message = bool(ok), message
-        log = self.get_logger().info if ok else self.get_logger().error
-        log(f'{name}: {message}')
+        # one call site per severity: rclpy refuses another severity at a call site it has
+        # seen (ValueError), which a refused and then accepted service call would hit
+        if ok:
+            self.get_logger().info(f'{name}: {message}')
+        else:
+            self.get_logger().error(f'{name}: {message}')
         return response
 
     def _on_emergency(self, action, request, response):
