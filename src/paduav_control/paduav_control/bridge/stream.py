@@ -74,7 +74,11 @@ class SetpointStream:
         timer, moved to the end of that gap (the newest command then goes out).
         """
         gap = 1.0 / self.bcfg.max_send_rate_hz
-        if self.last_stream_t is not None and now - self.last_stream_t < gap:
+        # clock: lockstep (a simulation): the clock stands still while the simulation waits
+        # for this very setpoint, and the simulation paces the commands (one per step), so the
+        # cap is not applied: it could only hold the setpoint back for good.
+        if self.last_stream_t is not None and now - self.last_stream_t < gap and \
+                self.bcfg.clock != 'lockstep':
             self.next_stream_t = min(self.next_stream_t, self.last_stream_t + gap)
             return
         self._stream(now)
@@ -133,12 +137,15 @@ class SetpointStream:
 
     def _setpoint_message(self, s, now):
         cfg = self.cfg
+        usec, ms = int((now - self.t0) * 1e6), self.time_boot_ms(now)
+        if self.bcfg.setpoint_time == 'command_stamp' and self.command is not None:
+            usec = int(round(float(self.command.t) * 1e6))   # the command's stamp
+            ms = int(round(float(self.command.t) * 1e3)) & 0xFFFFFFFF
         if s.kind == sp.KIND_ACTUATOR:
             return self.mav.set_actuator_control_target_encode(
-                int((now - self.t0) * 1e6), 0, cfg.target_system, cfg.target_component,
-                [float(c) for c in s.controls])
+                usec, 0, cfg.target_system, cfg.target_component, [float(c) for c in s.controls])
         return self.mav.set_attitude_target_encode(
-            self.time_boot_ms(now), cfg.target_system, cfg.target_component, s.type_mask,
+            ms, cfg.target_system, cfg.target_component, s.type_mask,
             [float(c) for c in s.q], float(s.rates[0]), float(s.rates[1]), float(s.rates[2]),
             float(s.thrust))
 

@@ -35,6 +35,7 @@ import math
 import os
 import sys
 import threading
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: I100
 from nav_msgs.msg import Odometry
@@ -111,7 +112,43 @@ def msg_to_command(msg, subplane):
         torque=np.array([msg.torque.x, msg.torque.y, msg.torque.z]),
         beta_d=float(msg.joint_angle_desired), beta_dot_d=float(msg.joint_rate_desired),
         q_d=np.array([q.x, q.y, q.z, q.w]), omega_d=np.array([w.x, w.y, w.z]),
-        saturated=bool(msg.saturated))
+        saturated=bool(msg.saturated),
+        t=msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+
+
+class LockstepClock:
+    """The bridge's clock [s] against a simulation in lockstep (``clock: lockstep``).
+
+    The wall (steady) clock until the simulation time of ``ros_clock`` (``use_sim_time``)
+    first moves past the first value it had (before the flight: links, parameters, arming and
+    offboard entry in real time); from then on the simulation time plus a fixed offset, so
+    that the clock is continuous and every supervision timeout, stream period and command
+    staleness of the flight is measured in simulation time, as the simulated autopilots
+    measure theirs: a simulation that pauses (the plant waiting for its commands) pauses the
+    bridge too. A late ``/clock`` (a step published again) never moves it back.
+    """
+
+    def __init__(self, ros_clock, steady=time.monotonic):
+        self.ros_clock = ros_clock
+        self.steady = steady
+        self.offset = None
+        self.t_first = None
+        self.value = -math.inf
+        self._lock = threading.Lock()
+
+    def __call__(self):
+        t_sim = self.ros_clock.now().nanoseconds * 1e-9
+        with self._lock:
+            if self.offset is None:
+                wall = self.steady()
+                if self.t_first is None:
+                    self.t_first = t_sim
+                if t_sim <= self.t_first:
+                    self.value = max(self.value, wall)
+                    return self.value
+                self.offset = max(self.value, wall) - t_sim
+            self.value = max(self.value, self.offset + t_sim)
+            return self.value
 
 
 class MavlinkBridgeNode(Node):
@@ -131,7 +168,8 @@ class MavlinkBridgeNode(Node):
         if not self.has_parameter('config_file'):
             self.declare_parameter('config_file', default_bridge_config())
         self.cfg = self._load_config() if bridge is None else bridge.cfg
-        self.bridge = bridge or Bridge(self.cfg)
+        self.bridge = bridge or Bridge(self.cfg, **(
+            {'clock': LockstepClock(self.get_clock())} if self.cfg.clock == 'lockstep' else {}))
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         data_group = MutuallyExclusiveCallbackGroup()
@@ -165,6 +203,8 @@ class MavlinkBridgeNode(Node):
         self._last_counts = {}
         self._last_diag_t = None
         self._last_safe = {1: None, 2: None}
+        self._command_stamp = {1: -math.inf, 2: -math.inf}
+        self.commands_out_of_order = {1: 0, 2: 0}
         self._diag_lock = threading.Lock()
         self.bridge.fault_listeners.append(self._on_fault)
         self.bridge.start()
@@ -200,7 +240,17 @@ class MavlinkBridgeNode(Node):
         return self.bridge.clock()
 
     def _on_command(self, msg, i):
-        reason = self.bridge.link(i).submit_command(msg_to_command(msg, i), self._now())
+        cmd = msg_to_command(msg, i)
+        if cmd.t < self._command_stamp[i]:
+            # Stamped before the newest command: a late duplicate (a step the controllers
+            # answered again), never a newer command, so it must not replace it.
+            self.commands_out_of_order[i] += 1
+            self.get_logger().warn(f'subplane {i}: command stamped {cmd.t:.3f} s dropped '
+                                   f'(newest {self._command_stamp[i]:.3f} s)',
+                                   throttle_duration_sec=1.0)
+            return
+        self._command_stamp[i] = cmd.t
+        reason = self.bridge.link(i).submit_command(cmd, self._now())
         if reason is not None:
             self.get_logger().warn(f'subplane {i}: command rejected: {reason}',
                                    throttle_duration_sec=1.0)
@@ -216,8 +266,12 @@ class MavlinkBridgeNode(Node):
         except Exception as exc:  # noqa: BLE001 - a service must answer
             ok, message = False, f'internal error: {exc!r}'
         response.success, response.message = bool(ok), message
-        log = self.get_logger().info if ok else self.get_logger().error
-        log(f'{name}: {message}')
+        # one call site per severity: rclpy refuses another severity at a call site it has
+        # seen (ValueError), which a refused and then accepted service call would hit
+        if ok:
+            self.get_logger().info(f'{name}: {message}')
+        else:
+            self.get_logger().error(f'{name}: {message}')
         return response
 
     def _on_emergency(self, action, request, response):
@@ -335,6 +389,7 @@ class MavlinkBridgeNode(Node):
                 'rx_bad': st.rx_bad, 'rx_errors': st.rx_errors,
                 'commands_received': st.commands_received,
                 'commands_rejected': st.commands_rejected,
+                'commands_out_of_order': self.commands_out_of_order[i],
                 'setpoints_sent': st.setpoints_sent, 'saturations': st.saturations,
                 'link_down_events': st.link_down_events,
                 'joint_angle_estimate': st.joint_angle_estimate,

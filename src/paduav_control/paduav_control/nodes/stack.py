@@ -94,6 +94,13 @@ def build_parser():
     ap.add_argument('--command-timeout', type=cli.positive_seconds, default=None,
                     help='lockstep: wall seconds to wait for a command [s] '
                          '(default: nodes.plant.command_timeout)')
+    ap.add_argument('--actuation', default='direct', choices=('direct', 'mavlink'),
+                    help='direct: the commands act on the plant; mavlink: through the '
+                    'mavlink_bridge node to two simulated PX4 over UDP (paduav_sim.sitl)')
+    ap.add_argument('--profile', default='attitude_thrust',
+                    choices=('attitude_thrust', 'rates_thrust', 'actuator_controls'),
+                    help='bridge output profile (with --actuation mavlink)')
+    ap.add_argument('--tune', default='stock', help='autopilot tune in config/autopilot.yaml')
     ap.add_argument('--ros-arg', action='append', default=[], metavar='ARG',
                     help='one argument for after --ros-args (repeatable), e.g. '
                          '--ros-arg=-p --ros-arg=gains.k_p:=1.5')
@@ -216,12 +223,17 @@ def process_commands(opts, python=None):
         configure(opts, opts.ros_arg)
     common = common_ros_args(opts)
     plant = plant_ros_args(opts)
+    sitl_procs = []
+    if getattr(opts, 'actuation', 'direct') == 'mavlink':   # the bridge drives the autopilots
+        from paduav_sim.sitl import stack_processes
+        sitl_procs, sitl_args = stack_processes(opts, python)
+        plant = plant + sitl_args
     if opts.composed:
         argv = [python, '-m', 'paduav_sim.plant_node', '--composed', '--executor',
                 opts.executor]
         if opts.record:
             argv += ['--record', os.path.abspath(opts.record), '--bag-storage', opts.bag_storage]
-        return [('composed', argv + ['--ros-args'] + common + plant)]
+        return [('composed', argv + ['--ros-args'] + common + plant)] + sitl_procs
     procs = []
     for name, module, extra in NODE_MODULES:
         argv = [python, '-m', module, '--executor', opts.executor, '--ros-args',
@@ -229,6 +241,7 @@ def process_commands(opts, python=None):
         if name in ('plant', 'reference'):
             argv += plant
         procs.append((name, argv))
+    procs += sitl_procs
     if opts.record:
         procs.append(('recorder', [python, '-m', 'paduav_control.nodes.recording', 'record',
                                    '--bag', os.path.abspath(opts.record),
