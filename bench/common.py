@@ -16,14 +16,22 @@ REPO = os.path.dirname(BENCH_DIR)
 RESULTS_DIR = os.environ.get('PADUAV_BENCH_RESULTS', os.path.join(BENCH_DIR, 'results'))
 
 
-def private_domain_id():
-    """A ROS_DOMAIN_ID for one benchmark run: 215-230, away from the tests' 1-100.
+_LEASE = []
 
-    Fast DDS uses UDP ports 7400 + 250 * domain + ...: for 215-230 they lie above Linux's
-    ephemeral range (32768-60999), so no ephemeral port can clash with them.
+
+def private_domain_id():
+    """A ROS_DOMAIN_ID for one benchmark run, leased in 215-232 (away from the tests' 1-101).
+
+    A lease (``paduav_control.domain_lease``: a lock file per id shared by every run on the
+    host) cannot clash with another run; a benchmark's runs are sequential, so taking a new id
+    gives the previous one back. Fast DDS uses UDP ports 7400 + 250 * domain + ...: for 215-232
+    they lie above Linux's ephemeral range (32768-60999), so no ephemeral port can clash.
     """
-    import random
-    return random.SystemRandom().randint(215, 230)
+    from paduav_control.domain_lease import lease_domain
+    while _LEASE:
+        _LEASE.pop().release()
+    _LEASE.append(lease_domain(pool=range(215, 233)))
+    return _LEASE[-1].domain_id
 
 
 def make_executor(kind):

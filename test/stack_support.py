@@ -6,7 +6,6 @@ Every assertion is on sim-time results (trajectory rows, counters), never on wal
 """
 
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -38,11 +37,23 @@ def require_ros():
     pytest.importorskip('paduav_sim.plant_node')
 
 
+# Domain leases taken by the running test; ``conftest.py`` releases them when it ends.
+LEASES = []
+
+
 def private_env(**extra):
-    """Environment with a private ROS domain so concurrent runs on the machine do not mix."""
+    """Environment with a ROS domain of its own, leased for the running test.
+
+    The id is an exclusive lease (:mod:`paduav_control.domain_lease`, a lock file per id shared
+    by every run on the host, ``scripts/test``'s own id included), so suites running at the same
+    time never share a domain; the fixture in ``conftest.py`` gives it back after the test,
+    once its processes are gone.
+    """
+    from paduav_control.domain_lease import lease_domain
+    lease = lease_domain()
+    LEASES.append(lease)
     env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(random.Random(os.getpid() * 7919 + time.time_ns()).randint(
-        1, 100))
+    env['ROS_DOMAIN_ID'] = str(lease.domain_id)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = env.get('ROS_AUTOMATIC_DISCOVERY_RANGE',
                                                    'LOCALHOST')
     env['PYTHONUNBUFFERED'] = '1'
