@@ -85,6 +85,9 @@
         startup_settle: 0.5       # s (wall), between a complete graph and the first step
     stack:                        # the `stack` runner (paduav_control.nodes.stack)
       executor: single            # single (SingleThreadedExecutor) | events (EventsExecutor)
+      layout: processes           # lockstep default: processes | composed | direct
+      realtime_layout: direct     # --mode realtime default: one process, loop topics in-process
+      realtime_executor: events   # --mode realtime default executor
       stop_grace: 8.0             # s, SIGINT -> SIGTERM -> SIGKILL grace when stopping
     recording:                    # `stack --record BAG` (rosbags library, rosbag2 format)
       storage: mcap               # mcap | sqlite3

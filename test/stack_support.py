@@ -215,13 +215,16 @@ def pid_alive(pid):
 class Probe:
     """An rclpy node of the test process in the run's ROS domain (own context).
 
-    Collects the newest ``/diagnostics`` status per node name in ``statuses``.
+    Collects the newest ``/diagnostics`` status per node name in ``statuses`` and the newest
+    sim time of ``/clock`` in ``sim_time`` (None before the first tick), so that a test waits
+    for the run to reach a sim time (an event) rather than for some wall-clock seconds.
     """
 
     def __init__(self, env, name='test_probe'):
         from diagnostic_msgs.msg import DiagnosticArray
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
+        from rosgraph_msgs.msg import Clock
 
         from paduav_control.nodes.topics import data_qos
         self.context = rclpy.Context()
@@ -230,11 +233,27 @@ class Probe:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.statuses = {}
+        self._status_counts = {}
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag,
                                       data_qos())
+        self.sim_time = None
+        self.node.create_subscription(Clock, '/clock', self._on_clock, data_qos())
+
+    def _on_clock(self, msg):
+        self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
+
+    def wait_sim_time(self, t, timeout=120.0):
+        """Spin until ``/clock`` has reached ``t`` [s]; returns False after ``timeout`` [s]."""
+        return self.spin_until(lambda: self.sim_time is not None and self.sim_time >= t,
+                               timeout)
+
+    def count_statuses(self, node):
+        """How many ``/diagnostics`` statuses of ``node`` have arrived (heartbeats to wait on)."""
+        return self._status_counts.get(node, 0)
 
     def _on_diag(self, msg):
         for status in msg.status:
+            self._status_counts[status.name] = self._status_counts.get(status.name, 0) + 1
             values = {kv.key: kv.value for kv in status.values}
             self.statuses[status.name] = (status.level[0] if isinstance(status.level, bytes)
                                           else int(status.level), status.message, values)

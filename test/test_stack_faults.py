@@ -35,14 +35,14 @@ def test_killed_node_is_detected_by_the_plant_and_state_goes_stale(tmp_path):
     env = private_env()
     out = tmp_path / 'run'
     cmds = node_commands('--scenario', 'case1', '--duration', 60, '--seed', 1, '--out', out,
-                         '--no-plots', '--command-timeout', 1.0,
+                         '--no-plots', '--command-timeout', 3.0,
                          '--ros-arg=-p', '--ros-arg=nodes.plant.max_consecutive_timeouts:=3',
                          '--ros-arg=-p', '--ros-arg=nodes.stale_timeout:=1.0')
     procs = {name: Proc(argv, env) for name, argv in cmds}
     probe = Probe(env)
     try:
-        assert procs['plant'].wait_for('starting the lockstep run', 60), procs['plant'].text
-        probe.spin(2.0)  # the run goes on
+        assert procs['plant'].wait_for('starting the lockstep run', 120), procs['plant'].text
+        assert probe.wait_sim_time(0.2), procs['plant'].text[-3000:]  # the run goes on
         assert procs['plant'].proc.poll() is None
         # WHEN a joint tracker dies without a word
         procs['joint_tracker1'].proc.send_signal(signal.SIGKILL)
@@ -79,9 +79,10 @@ def test_stack_runner_reports_a_dead_process_and_stops_all(tmp_path):
     out = tmp_path / 'run'
     stack = Proc(stack_command('--scenario', 'case1', '--duration', 60, '--out', out,
                                '--no-plots'), env)
+    probe = Probe(env)
     try:
-        assert stack.wait_for('starting the lockstep run', 60), stack.text
-        time.sleep(1.0)
+        assert stack.wait_for('starting the lockstep run', 120), stack.text
+        assert probe.wait_sim_time(0.1), stack.text[-3000:]  # 20 steps have run
         pids = started_pids(stack.text)
         assert len(pids) == 7
         import os
@@ -95,6 +96,7 @@ def test_stack_runner_reports_a_dead_process_and_stops_all(tmp_path):
         summary, table = read_outputs(out)
         assert summary['abort_reason'] == 'interrupted' and len(table['t']) > 10
     finally:
+        probe.close()
         stack.kill()
 
 
@@ -103,9 +105,10 @@ def test_ctrl_c_stops_every_process_cleanly(tmp_path):
     env = private_env()
     stack = Proc(stack_command('--scenario', 'case2', '--duration', 60, '--out',
                                tmp_path / 'run', '--no-plots'), env)
+    probe = Probe(env)
     try:
-        assert stack.wait_for('starting the lockstep run', 60), stack.text
-        time.sleep(1.0)
+        assert stack.wait_for('starting the lockstep run', 120), stack.text
+        assert probe.wait_sim_time(0.05), stack.text[-3000:]
         pids = started_pids(stack.text)
         stack.signal(signal.SIGINT)
         code = stack.wait(60)
@@ -117,6 +120,7 @@ def test_ctrl_c_stops_every_process_cleanly(tmp_path):
         summary, _ = read_outputs(tmp_path / 'run')
         assert summary['abort_reason'] == 'interrupted'
     finally:
+        probe.close()
         stack.kill()
 
 
@@ -172,7 +176,7 @@ def test_malformed_messages_are_rejected_counted_and_harmless(tmp_path):
     probe = Probe(env)
     pubs = {}
     try:
-        assert stack.wait_for('starting the lockstep run', 60), stack.text
+        assert stack.wait_for('starting the lockstep run', 120), stack.text
         sent = 0
         while stack.proc.poll() is None:
             for topic, msg in _garbage(int(time.time() * 1e9) % 10**9 + 10**9):
@@ -229,7 +233,7 @@ def test_late_joining_nodes_get_the_first_step_again_and_the_run_stays_exact(tmp
     plant = Proc(cmds.pop('plant'), env)
     others = []
     try:
-        assert plant.wait_for('sending it again', 60), plant.text
+        assert plant.wait_for('sending it again', 120), plant.text
         others = [Proc(argv, env) for argv in cmds.values()]
         assert plant.wait(120) == 0, plant.text[-3000:]
         summary, table = read_outputs(out)

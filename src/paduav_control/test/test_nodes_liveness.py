@@ -79,7 +79,7 @@ def test_percentiles_are_order_statistics(values):
 
 def test_latency_stats_window_and_key_values():
     stats = LatencyStats(window=3)
-    assert math.isnan(stats.summary()['p50_s']) and stats.key_values('e2e')['e2e.p50_ms'] == 'nan'
+    assert stats.summary()['p50_s'] is None and stats.key_values('e2e')['e2e.p50_ms'] == '-'
     for v in (1.0, 0.001, 0.002, 0.003, math.nan):
         stats.add(v)
     out = stats.summary()

@@ -83,3 +83,22 @@ def test_supervisor_stops_everything_on_request():
     sup.request_stop(signal.SIGINT)
     assert sup.wait() == stack.EXIT_INTERRUPTED
     assert all(p.poll() is not None for p in sup.procs.values())
+
+
+def test_layout_defaults_lockstep_processes_realtime_direct_with_events():
+    lock = _opts()
+    cmds = stack.process_commands(lock, python='py')
+    assert lock.layout == 'processes' and lock.executor == 'single' and len(cmds) == 7
+    rt = _opts('--mode', 'realtime')
+    cmds = stack.process_commands(rt, python='py')
+    assert (rt.layout, rt.executor) == ('direct', 'events')
+    assert len(cmds) == 1 and cmds[0][0] == 'composed'
+    argv = cmds[0][1]
+    assert argv[2:4] == ['paduav_sim.plant_node', '--composed'] and '--direct' in argv
+    assert argv[argv.index('--executor') + 1] == 'events'
+    # explicit choices win
+    rt7 = _opts('--mode', 'realtime', '--layout', 'processes', '--executor', 'single')
+    assert len(stack.process_commands(rt7, python='py')) == 7 and rt7.executor == 'single'
+    comp = _opts('--mode', 'realtime', '--composed')
+    argv = stack.process_commands(comp, python='py')[0][1]
+    assert comp.layout == 'composed' and '--direct' not in argv

@@ -44,18 +44,20 @@ class LatencyStats:
         self.max = max(self.max, seconds)
 
     def summary(self):
-        """``{'n', 'p50_s', 'p99_s', 'max_s'}`` (percentiles NaN before the first sample)."""
+        """``{'n', 'p50_s', 'p99_s', 'max_s'}`` [s] (None before the first sample)."""
         s = sorted(self._values)
+        if not s:
+            return {'n': 0, 'p50_s': None, 'p99_s': None, 'max_s': None}
         return {'n': self.count, 'p50_s': percentile(s, 0.5), 'p99_s': percentile(s, 0.99),
-                'max_s': self.max if self.count else math.nan}
+                'max_s': self.max}
 
     def key_values(self, prefix):
-        """``{prefix.p50_ms: ..., prefix.p99_ms: ..., prefix.max_ms: ..., prefix.n: ...}``."""
+        """``{prefix.n, prefix.p50_ms, prefix.p99_ms, prefix.max_ms}`` ('-' before a sample)."""
         s = self.summary()
         out = {f'{prefix}.n': s['n']}
         for key in ('p50', 'p99', 'max'):
             value = s[f'{key}_s']
-            out[f'{prefix}.{key}_ms'] = round(value * 1e3, 3) if math.isfinite(value) else 'nan'
+            out[f'{prefix}.{key}_ms'] = '-' if value is None else round(value * 1e3, 3)
         return out
 
 

@@ -155,5 +155,9 @@ class LocalPublisher:
         """In-process subscribers plus matched DDS subscribers."""
         return self._bus.count(self.topic_name) + self._pub.get_subscription_count()
 
+    def dds_subscription_count(self):
+        """Matched DDS subscribers only (other processes, or raw subscriptions)."""
+        return self._pub.get_subscription_count()
+
     def __getattr__(self, name):
         return getattr(self._pub, name)

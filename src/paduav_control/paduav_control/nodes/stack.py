@@ -3,15 +3,21 @@
 Usage::
 
     stack --scenario case1 [--controller singularity_free|baseline] [--duration S] [--seed N]
-          [--ideal] [--mode lockstep|realtime] [--out DIR] [--composed]
+          [--ideal] [--mode lockstep|realtime] [--out DIR]
+          [--layout processes|composed|direct] [--composed]
           [--executor single|events] [--record BAG [--bag-storage mcap|sqlite3]]
           [--config PATH] [--domain-id N] [--no-plots] [--command-timeout S]
     stack --from-bag BAG --out DIR       # trajectory.csv, summary.json and plots from a bag
 
-Each node runs as its own process (``python -m paduav_control.nodes.<node>`` and
-``python -m paduav_sim.plant_node``, with ``--ros-args --params-file config/paduav.yaml``), or all
-of them in one process and one executor with ``--composed``
-(``python -m paduav_sim.plant_node --composed``). Their output is forwarded line by
+Layouts (``--layout``): ``processes``, each node its own process
+(``python -m paduav_control.nodes.<node>`` and ``python -m paduav_sim.plant_node``, with
+``--ros-args --params-file config/paduav.yaml``); ``composed`` (= ``--composed``), all of them in
+one process and one executor (``python -m paduav_sim.plant_node --composed``); ``direct``, the
+composed process with the loop topics delivered in-process
+(:mod:`paduav_control.nodes.local_bus`; still published on DDS for other listeners). Defaults:
+``stack.layout`` (processes) in lockstep, ``stack.realtime_layout`` (direct) with
+``stack.realtime_executor`` (events) in realtime, where the deadline needs the fewest hops.
+Their output is forwarded line by
 line with a ``[name]`` prefix. The run ends when the plant has simulated the duration (it writes
 ``DIR/trajectory.csv``, ``summary.json`` and the plots like the headless ``scenario`` runner);
 Ctrl-C (SIGINT) or SIGTERM stops every process cleanly (SIGINT, then SIGTERM, then SIGKILL after
@@ -41,6 +47,7 @@ NODE_MODULES = (
 )
 DELAY_KEYS = ('position', 'velocity', 'attitude', 'angular_velocity', 'joint_angle',
               'joint_rate')
+LAYOUTS = ('processes', 'composed', 'direct')
 EXIT_NODE_DIED = 2
 RECORDER_DRAIN_WAIT = 15.0  # s (wall): the recorder's own drain, at most 10 s, plus margin
 EXIT_INTERRUPTED = 130
@@ -60,10 +67,14 @@ def build_parser():
     ap.add_argument('--mode', default='lockstep', choices=('lockstep', 'realtime'))
     ap.add_argument('--out', default=None, help='output directory (trajectory.csv, ...)')
     ap.add_argument('--no-plots', action='store_true')
-    ap.add_argument('--composed', action='store_true',
-                    help='all nodes in one process and one executor')
+    ap.add_argument('--layout', default=None, choices=LAYOUTS,
+                    help='processes: one per node; composed: one process; direct: one process, '
+                         'loop topics in-process (default: stack.layout, or '
+                         'stack.realtime_layout with --mode realtime)')
+    ap.add_argument('--composed', action='store_true', help='= --layout composed')
     ap.add_argument('--executor', default=None, choices=('single', 'events'),
-                    help='default: stack.executor of the configuration (single)')
+                    help='default: stack.executor of the configuration (single), or '
+                         'stack.realtime_executor (events) with --mode realtime')
     ap.add_argument('--record', default=None, metavar='BAG', help='record a rosbag2 bag')
     ap.add_argument('--bag-storage', default=None, choices=('mcap', 'sqlite3'),
                     help='default: recording.storage of the configuration (mcap)')
@@ -118,13 +129,16 @@ def plant_ros_args(opts):
 def process_commands(opts, python=None):
     """``[(name, argv)]`` of every process of the run."""
     python = python or sys.executable
-    if opts.executor is None or opts.bag_storage is None or not hasattr(opts, 'stop_grace'):
+    if opts.executor is None or opts.bag_storage is None or not hasattr(opts, 'stop_grace') \
+            or getattr(opts, 'layout', None) is None:
         apply_config_defaults(opts)
     common = common_ros_args(opts)
     plant = plant_ros_args(opts)
-    if opts.composed:
+    if opts.layout in ('composed', 'direct'):
         argv = [python, '-m', 'paduav_sim.plant_node', '--composed', '--executor',
                 opts.executor]
+        if opts.layout == 'direct':
+            argv.append('--direct')
         if opts.record:
             argv += ['--record', os.path.abspath(opts.record), '--bag-storage', opts.bag_storage]
         return [('composed', argv + ['--ros-args'] + common + plant)]
@@ -264,8 +278,19 @@ def apply_config_defaults(opts):
         tree = {}
     stack_cfg = tree.get('stack') or {}
     rec_cfg = tree.get('recording') or {}
+    realtime = getattr(opts, 'mode', 'lockstep') == 'realtime'
+    if getattr(opts, 'composed', False):
+        opts.layout = opts.layout or 'composed'
+    if getattr(opts, 'layout', None) is None:
+        opts.layout = (stack_cfg.get('realtime_layout', 'direct') if realtime
+                       else stack_cfg.get('layout', 'processes'))
+    if opts.layout not in LAYOUTS:
+        raise SystemExit(f'stack: stack.layout / stack.realtime_layout: {opts.layout!r} is not '
+                         f'one of {", ".join(LAYOUTS)}')
+    opts.composed = opts.layout in ('composed', 'direct')
     if opts.executor is None:
-        opts.executor = stack_cfg.get('executor', 'single')
+        opts.executor = (stack_cfg.get('realtime_executor', 'events') if realtime
+                         else stack_cfg.get('executor', 'single'))
     if opts.bag_storage is None:
         opts.bag_storage = rec_cfg.get('storage', 'mcap')
     opts.stop_grace = float(stack_cfg.get('stop_grace', 8.0))

@@ -1,0 +1,120 @@
+"""A slow start is not a fault: nothing is reported stale while the lockstep graph waits.
+
+The failure seen in CI on a loaded machine: the plant's view of the graph was complete, but a
+joint tracker's command publisher had not yet matched the plant's subscription (DDS discovery is
+not symmetric), so its answer to step 0 was lost. The plant waited for ``command_timeout``
+before sending step 0 again, and meanwhile every node, silent since step 0, reported its inputs
+stale after ``stale_timeout``. Both starts below reproduce that wait; the run must report
+nothing stale (the plant's heartbeat says it is alive and waiting on the step the inputs
+delivered), re-send step 0 every ``resend_after``, and still be exactly the headless run.
+"""
+
+import os
+
+from stack_support import (
+    AGREEMENT_TOL,
+    headless,
+    max_difference,
+    node_commands,
+    private_env,
+    Probe,
+    Proc,
+    read_outputs,
+    require_ros,
+    run_stack,
+)
+
+DROP_FIRST = '''
+"""Test hook (imported at start-up via PYTHONPATH): a node loses its first output."""
+import os
+if os.environ.get('PADUAV_TEST_DROP_NODE'):
+    from paduav_control.nodes import common as _common
+
+    _orig = _common.PaduavNode.send
+    _done = []
+
+    def _send(self, ns, publisher, msg):
+        if not _done and self.get_name() == os.environ['PADUAV_TEST_DROP_NODE']:
+            _done.append(ns)               # kept for a re-send, never published: lost
+            if self._sent_ns != ns:
+                self._sent_ns, self._sent = ns, []
+            self._sent.append((publisher, msg))
+            print('test hook: dropped the first output of', self.get_name(), flush=True)
+            return
+        return _orig(self, ns, publisher, msg)
+
+    _common.PaduavNode.send = _send
+'''
+
+
+def _assert_nothing_stale(text, summary):
+    assert 'is stale' not in text, text[-4000:]
+    assert 'stale input' not in text, text[-4000:]
+    counters = summary['stack_counters']
+    assert counters['command_timeouts'] == 0 and counters['commands_late'] == 0
+
+
+def test_a_lost_first_command_costs_a_resent_step_and_nothing_is_stale(tmp_path):
+    """joint_tracker1's answer to step 0 is lost; the graph waits for the re-sent step 0."""
+    require_ros()
+    hook = tmp_path / 'hook'
+    hook.mkdir()
+    (hook / 'sitecustomize.py').write_text(DROP_FIRST, encoding='utf-8')
+    env = private_env(PADUAV_TEST_DROP_NODE='joint_tracker1')
+    env['PYTHONPATH'] = f'{hook}{os.pathsep}{env.get("PYTHONPATH", "")}'
+    out = tmp_path / 'run'
+    duration, seed = 1.0, 3
+    # the stale timeout below the re-send period: without the heartbeat every node that
+    # answered step 0 would report its inputs stale while the plant waits
+    code, text = run_stack('--scenario', 'case1', '--duration', duration, '--seed', seed,
+                           '--out', out, '--no-plots',
+                           '--ros-arg=-p', '--ros-arg=nodes.plant.resend_after:=3.0',
+                           '--ros-arg=-p', '--ros-arg=nodes.stale_timeout:=1.0', env=env)
+    assert code == 0, text[-4000:]
+    assert 'test hook: dropped the first output of joint_tracker1' in text, text[-4000:]
+    assert 'sending it again' in text, text[-4000:]
+    summary, table = read_outputs(out)
+    assert summary['stack_counters']['startup_retries'] >= 1
+    _assert_nothing_stale(text, summary)
+    _, ref_table = headless('case1', duration, seed)
+    worst, column = max_difference(table, ref_table)
+    assert worst < AGREEMENT_TOL, f'{column} differs by {worst}'
+
+
+def test_a_node_started_late_is_waited_for_and_nothing_is_stale(tmp_path):
+    """The plant starts at once (no graph wait); joint_tracker1 starts after the others have
+    answered step 0 and have been waiting for several of their diagnostics periods."""
+    require_ros()
+    env = private_env()
+    out = tmp_path / 'run'
+    duration, seed = 1.0, 4
+    cmds = dict(node_commands('--scenario', 'case2', '--duration', duration, '--seed', seed,
+                              '--out', out, '--no-plots', '--command-timeout', 30.0,
+                              '--ros-arg=-p', '--ros-arg=nodes.plant.wait_for_graph:=false',
+                              '--ros-arg=-p', '--ros-arg=nodes.stale_timeout:=1.0'))
+    late = cmds.pop('joint_tracker1')
+    procs = {name: Proc(argv, env) for name, argv in cmds.items()}
+    probe = Probe(env)
+    try:
+        # step 0 went round the graph up to joint_tracker2 (its command is in) ...
+        assert probe.spin_until(
+            lambda: probe.counter('/joint_tracker2', 'published') >= 1, 120), \
+            procs['plant'].text[-3000:]
+        # ... then the others wait, over five diagnostics of the plant (one per second)
+        beats = probe.count_statuses('/plant')
+        assert probe.spin_until(lambda: probe.count_statuses('/plant') >= beats + 5, 120)
+        procs['joint_tracker1'] = Proc(late, env)
+        assert procs['plant'].wait(300) == 0, procs['plant'].text[-3000:]
+        text = ''.join(p.text for p in procs.values())
+        summary, table = read_outputs(out)
+        assert summary['stack_counters']['startup_retries'] >= 1
+        _assert_nothing_stale(text, summary)
+        for name in ('/position_controller', '/attitude_controller', '/joint_tracker2'):
+            assert probe.counter(name, 'stale_events') == 0, probe.statuses[name]
+        _, ref_table = headless('case2', duration, seed)
+        worst, column = max_difference(table, ref_table)
+        assert worst < AGREEMENT_TOL, f'{column} differs by {worst}'
+    finally:
+        probe.close()
+        for proc in procs.values():
+            proc.kill()
