@@ -28,9 +28,9 @@ DROP_FIRST = '''
 """Test hook (imported at start-up via PYTHONPATH): a node loses its first output."""
 import os
 if os.environ.get('PADUAV_TEST_DROP_NODE'):
-    from paduav_control.nodes import common as _common
+    from paduav_control.nodes import base_node as _base_node
 
-    _orig = _common.PaduavNode.send
+    _orig = _base_node.PaduavNode.send
     _done = []
 
     def _send(self, ns, publisher, msg):
@@ -43,7 +43,7 @@ if os.environ.get('PADUAV_TEST_DROP_NODE'):
             return
         return _orig(self, ns, publisher, msg)
 
-    _common.PaduavNode.send = _send
+    _base_node.PaduavNode.send = _send
 '''
 
 
@@ -82,8 +82,10 @@ def test_a_lost_first_command_costs_a_resent_step_and_nothing_is_stale(tmp_path)
 
 
 def test_a_node_started_late_is_waited_for_and_nothing_is_stale(tmp_path):
-    """The plant starts at once (no graph wait); joint_tracker1 starts after the others have
-    answered step 0 and have been waiting for several of their diagnostics periods."""
+    """A late node: the others answered step 0 and wait for it over five diagnostics periods.
+
+    The plant starts at once (no graph wait); joint_tracker1 is started only then.
+    """
     require_ros()
     env = private_env()
     out = tmp_path / 'run'

@@ -35,6 +35,13 @@ class LockstepProtocol:
         """Topics of :data:`GRAPH` that lack a publisher or subscriber (empty when ready)."""
         missing = []
         extra = int(self.p('nodes.plant.extra_subscribers'))
+        if self.direct:
+            # the loop is in-process, complete by construction; only subscribers elsewhere (a
+            # recorder) need DDS matching of the plant's own publishers
+            for pub in (self._pub_odom, self._pub_joints, self._pub_clock):
+                if extra and pub.dds_subscription_count() < extra:
+                    missing.append(f'{pub.topic_name} matched by fewer than {extra} outside')
+            return missing
         for topic, pubs, subs in GRAPH:
             subs += extra
             n_pub = self.count_publishers(topic)
@@ -99,6 +106,7 @@ class LockstepProtocol:
         self._resent = False
         sample = self.world.sense()
         self._step_msgs = []
+        self.stage_times.published(ns, time.monotonic())
         self._publish_sample(sample, ns)
         if self.k == 0:
             # the priming sample again, after t_0's: a subscriber matched between the two
@@ -129,9 +137,13 @@ class LockstepProtocol:
         if got is None:
             return
         ns, cmd = got
-        self.latest[i] = (ns, cmd)
-        self.last_valid[i] = cmd
+        self.stage_times.arrived(f'command{i}', ns, time.monotonic())
+        if self.latest[i] is None or ns >= self.latest[i][0]:
+            self.latest[i] = (ns, cmd)
+            self.last_valid[i] = cmd
         if self.mode != 'lockstep':
+            if self._rt_waited and self._commands_current():
+                self._realtime_step(late=True)  # a late command, still applied at its stamp
             return
         if ns == self._stepped_ns:
             self.count('commands_repeated')  # an answer to a re-sent step: already applied
@@ -154,6 +166,23 @@ class LockstepProtocol:
         waited = now - self._published_wall
         timeout = self.p('nodes.plant.command_timeout')
         resend = self.p('nodes.plant.resend_after')
+        missing = [i for i in (1, 2) if self.fresh[i] is None]
+        if self.k == 0 and now - self.wall_start < self.p('nodes.plant.startup_timeout'):
+            # First step: the graph is complete as the plant sees it, but a node's publisher
+            # may not have matched its subscriber yet (discovery is not symmetric), and a
+            # message published before that is lost. Send the same messages again every
+            # resend_after (the nodes that already answered re-send their cached outputs), so
+            # the run stays deterministic instead of losing step 0; never a timeout.
+            if waited < (resend if resend > 0.0 else timeout):
+                return
+            self.count('startup_retries')
+            self.get_logger().warn(f'no command for the first step yet (subplane '
+                                   f'{" and ".join(str(i) for i in missing)}): sending it '
+                                   'again', throttle_duration_sec=2.0)
+            for publisher, msg in self._prime_msgs + self._step_msgs:  # prime, t_0, prime
+                publisher.publish(msg)
+            self._published_wall = now
+            return
         if self.k > 0 and not self._resent and 0.0 < resend <= waited < timeout:
             # A lost message (e.g. a subscription queue overflowed while its node was
             # starved of CPU) would otherwise cost a timeout and a held command: publish the
@@ -169,19 +198,6 @@ class LockstepProtocol:
                 publisher.publish(msg)
             return
         if waited < timeout:
-            return
-        missing = [i for i in (1, 2) if self.fresh[i] is None]
-        if self.k == 0 and now - self.wall_start < self.p('nodes.plant.startup_timeout'):
-            # First step: DDS endpoints may still be matching although the graph is complete.
-            # Send the same messages again (the nodes that already answered re-send their
-            # cached outputs), so the run stays deterministic instead of losing step 0.
-            self.count('startup_retries')
-            self.get_logger().warn(f'no command for the first step yet (subplane '
-                                   f'{" and ".join(str(i) for i in missing)}): sending it '
-                                   'again')
-            for publisher, msg in self._prime_msgs + self._step_msgs:  # prime, t_0, prime
-                publisher.publish(msg)
-            self._published_wall = now
             return
         self.count('command_timeouts')
         for i in missing:

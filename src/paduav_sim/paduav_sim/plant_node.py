@@ -16,9 +16,17 @@ a subscriber, e.g. a recorder). Then:
   and shown on ``/diagnostics`` and the plant advances with the last valid command (or zero
   thrust and torque, ``nodes.plant.timeout_action``); after
   ``nodes.plant.max_consecutive_timeouts`` timeouts in a row the run is aborted (exit code 3).
-- realtime (``nodes.plant.mode: realtime``): it advances paced by the wall clock with the newest
-  commands; a command older than ``nodes.plant.max_command_age`` (sim time) is stale, counted,
-  and replaced by the timeout action.
+- realtime (``nodes.plant.mode: realtime``): it advances paced by the wall clock, one control
+  period per timer tick, and applies each step with the commands stamped with its own time
+  when they arrive in time (:mod:`paduav_sim.plant_realtime`: deadline, grace, held commands;
+  the deadline watch: end-to-end and per-stage latency, node work, deadline counts, WARN over
+  ``nodes.plant.latency_budget``, ERROR on missed commands; in ``summary.json`` ``deadline``
+  and in the summary printed at the end).
+
+A heartbeat (``/paduav/sim/heartbeat``: the sim time of the current step, every
+``nodes.plant.heartbeat_period`` of wall time from start-up on) tells the nodes that the plant
+is alive, so that the lockstep graph waiting for the plant is never reported as stale inputs
+(:mod:`paduav_control.nodes.liveness`).
 
 Before t_0 the plant publishes one priming sample stamped ``PRIME_STAMP`` (-100 s): a delayed
 subscription holds it until its delay has elapsed, exactly as the headless runner primes its
@@ -33,6 +41,7 @@ the headless runner (:func:`paduav_sim.scenario.write_outputs`).
 import sys
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -41,9 +50,11 @@ from sensor_msgs.msg import JointState
 
 from paduav_control.core.params import convert_degrees, params_from_tree
 from paduav_control.core.types import SubplaneCommand
+from paduav_control.nodes import local_bus
 from paduav_control.nodes.base_node import PaduavNode
 from paduav_control.nodes.conversions import msg_to_reference, msg_to_setpoint, msg_to_wrench
 from paduav_control.nodes.executors import spin_nodes
+from paduav_control.nodes.latency import LatencyStats, StageTimes
 from paduav_control.nodes.parameters import tree_from_values, vehicle_specs
 from paduav_control.nodes.timing import ns_to_stamp, sec_to_ns, steady_clock
 from paduav_control.nodes.topics import data_qos, run_status_qos, TOPICS
@@ -56,9 +67,9 @@ from paduav_msgs.msg import (
 
 from . import scenario as headless
 from .plant_lockstep import LockstepProtocol
-from .plant_outputs import from_bag_main, PlantOutputs
+from .plant_outputs import from_bag_main, PlantOutputs, summary_lines
 from .plant_params import PLANT_SPECS, world_specs
-from .plant_realtime import RealtimePacing
+from .plant_realtime import RealtimePacing, STAGES
 from .world import SimWorld
 
 DRAIN_TIME = 0.3  # s (wall), wait for the last desired values before writing the outputs
@@ -95,15 +106,27 @@ class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PaduavNode):
         self._pub_clock = self.create_publisher(ClockMsg, TOPICS['clock'], qos)
         self._pub_finished = self.create_publisher(ClockMsg, TOPICS['run_finished'],
                                                    run_status_qos())
+        self._pub_heartbeat = self.create_publisher(ClockMsg, TOPICS['heartbeat'], data_qos(1))
+        self.direct = local_bus.current() is not None  # the loop is in-process (direct layout)
         for i in (1, 2):
             self.create_subscription(SubplaneCommandMsg, TOPICS['command'].format(i=i),
                                      lambda msg, i=i: self._on_command(i, msg), qos)
-            self.watch_input(f'command{i}')
+            if self.mode == 'realtime':
+                self.watch_input(f'command{i}')
+            else:  # lockstep: command_timeout and the re-sends watch the commands
+                self.counters.update({f'command{i}.received': 0, f'command{i}.rejected': 0})
         self.create_subscription(FlatReferenceMsg, TOPICS['reference'], self._on_reference, qos)
         self.create_subscription(AttitudeSetpointMsg, TOPICS['attitude_setpoint'],
                                  self._on_setpoint, qos)
         self.create_subscription(WrenchStamped, TOPICS['force_command'], self._on_force, qos)
         self.create_subscription(WrenchStamped, TOPICS['body_wrench'], self._on_body_wrench, qos)
+        # per-node work latency, as the nodes report it on /diagnostics (for the run summary)
+        self.node_latency = {}
+        self.create_subscription(DiagnosticArray, TOPICS['diagnostics'], self._on_diagnostics,
+                                 data_qos())
+        self.stage_times = StageTimes(STAGES, ('command1', 'command2'))
+        self.tick_lateness = LatencyStats()  # realtime: timer tick after its scheduled time
+        self._rt_waited = 0  # realtime: ticks the current step has waited for its commands
 
         # run state
         self.k = 0
@@ -130,6 +153,9 @@ class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PaduavNode):
         for key in ('steps', 'command_timeouts', 'stale_commands', 'commands_late',
                     'commands_applied'):
             self.counters[key] = 0
+        if self.mode == 'realtime':
+            for key in ('deadline.on_time', 'deadline.late', 'deadline.missed'):
+                self.counters[key] = 0
 
         self.world.reset(headless.initial_state(self.scn))
         self._prime = self.world.sense()
@@ -137,27 +163,37 @@ class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PaduavNode):
         self._start_timer = self.create_timer(0.05, self._try_start, clock=clock)
         if self.mode == 'lockstep':
             self._watchdog = self.create_timer(0.02, self._check_timeout, clock=clock)
+        self._heartbeat_timer = self.create_timer(self.p('nodes.plant.heartbeat_period'),
+                                                  self._heartbeat, clock=clock)
         self.get_logger().info(
             f'{self.mode} plant: scenario {self.scn.get("name")}, seed {self.seed}, '
             f'{"ideal, " if self.ideal else ""}{self.duration:g} s at '
             f'{1.0 / self.dt:g} Hz control / {1.0 / self.world.h:g} Hz physics '
             f'({self.world.physics_backend})')
 
+    def _heartbeat(self):
+        msg = ClockMsg()
+        msg.clock = ns_to_stamp(self.current_ns if self.current_ns is not None
+                                else sec_to_ns(self.world.t))
+        self._pub_heartbeat.publish(msg)
 
     # ---------------------------------------------------------------- inputs
     def _on_reference(self, msg):
         got = self.accept('reference', msg_to_reference, msg, mark_seen=False)
         if got is not None:
+            self.stage_times.arrived('reference', got[0], time.monotonic())
             self.refs[got[0]] = got[1]
 
     def _on_setpoint(self, msg):
         got = self.accept('attitude_setpoint', msg_to_setpoint, msg, mark_seen=False)
         if got is not None:
+            self.stage_times.arrived('attitude_setpoint', got[0], time.monotonic())
             self.setpoints[got[0]] = got[1].q_d
 
     def _on_force(self, msg):
         got = self.accept('force_command', msg_to_wrench, msg, mark_seen=False)
         if got is not None:
+            self.stage_times.arrived('force_command', got[0], time.monotonic())
             self.forces[got[0]] = got[1]
 
     def _on_body_wrench(self, msg):
@@ -166,7 +202,16 @@ class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PaduavNode):
         except Rejected as exc:
             self.reject('body_wrench', exc)
             return
+        self.stage_times.arrived('body_wrench', ns, time.monotonic())
         self.wrenches[ns] = torque
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values
+                      if kv.key.startswith('latency.work.')}
+            if values and status.name != self.get_fully_qualified_name():
+                self.node_latency[status.name.lstrip('/')] = {
+                    k[len('latency.work.'):]: _number(v) for k, v in values.items()}
 
     # ---------------------------------------------------------------- stepping
     def _safe(self, i):
@@ -249,8 +294,10 @@ class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PaduavNode):
 
     def _finish_now(self):
         self._drain_timer.cancel()
-        self.write_outputs()
+        summary = self.write_outputs()
         self.publish_diagnostics()
+        for line in summary_lines(summary):
+            self.get_logger().info(line)
         self.finished = True
 
     def close(self):
@@ -261,11 +308,20 @@ class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PaduavNode):
             self.write_outputs()
 
 
+def _number(text):
+    """A diagnostic value back to a number (None when it is not one)."""
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
 def main(args=None):
     """Run the plant node; exit code 1 when diverged, 3 when aborted.
 
     ``--composed`` also runs every control node in this process and executor
-    (:func:`paduav_control.nodes.composed.factories`; ``--record BAG`` adds the recorder);
+    (:func:`paduav_control.nodes.composed.factories`; ``--record BAG`` adds the recorder;
+    ``--direct`` delivers the loop topics in-process, :mod:`paduav_control.nodes.local_bus`);
     ``--from-bag BAG --out DIR`` only writes the scenario outputs of a recorded bag.
     """
     argv = list(sys.argv if args is None else args)
@@ -275,9 +331,13 @@ def main(args=None):
     if '--composed' in head:
         from paduav_control.nodes import composed
         argv.remove('--composed')
+        direct = '--direct' in head
+        if direct:
+            argv.remove('--direct')
         record, storage = composed.take_composed_args(argv)
         return spin_nodes(composed.factories(record, storage) + [PlantNode], args=argv,
-                          until_finished=True, help_text=__doc__ + (main.__doc__ or ''))
+                          until_finished=True, help_text=__doc__ + (main.__doc__ or ''),
+                          direct=direct)
     return spin_nodes([PlantNode], args=argv, help_text=__doc__ + (main.__doc__ or ''))
 
 

@@ -70,20 +70,62 @@ class PlantOutputs:
                    controller_errors=0, runner='node_stack', mode=self.mode,
                    aborted=self.aborted, abort_reason=self.abort_reason,
                    steps_per_s=(len(self.records) / wall if wall > 0 else None),
-                   stack_counters=dict(self.counters))
+                   stack_counters=dict(self.counters), deadline=self.deadline_report())
         return out
 
     def write_outputs(self):
-        """Write trajectory.csv, summary.json and plots (once) when ``out_dir`` is set."""
-        out_dir = self.p('nodes.plant.out_dir')
-        if not out_dir or self.outputs_written:
-            return
-        self.outputs_written = True
+        """Write trajectory.csv, summary.json and plots (once) when ``out_dir`` is set.
+
+        Returns the summary (also without ``out_dir``), or None when nothing has run.
+        """
+        if not self.records:
+            return None
         table = self.table()
         summary = self.summary(table)
+        out_dir = self.p('nodes.plant.out_dir')
+        if not out_dir or self.outputs_written:
+            return summary
+        self.outputs_written = True
         headless.write_outputs(out_dir, table, summary, plots=self.p('nodes.plant.plots'))
         self.get_logger().info(f'wrote {out_dir}/trajectory.csv, summary.json'
                                + (' and plots' if self.p('nodes.plant.plots') else ''))
+        return summary
+
+
+def _ms(stats, key):
+    value = stats.get(key)
+    return '-' if value is None else f'{value * 1e3:.2f}'
+
+
+def summary_lines(summary):
+    """The run summary printed at the end: tracking, and the deadline watch."""
+    if not summary:
+        return ['run summary: no step was run']
+    lines = [f'run summary: {summary.get("control_steps")} steps ({summary.get("mode")}), '
+             f'RMS position error {summary.get("rms_position_error", float("nan")):.4f} m, '
+             f'max {summary.get("max_position_error", float("nan")):.4f} m, diverged: '
+             f'{"yes" if summary.get("diverged") else "no"}, real-time factor '
+             f'{summary.get("real_time_factor") or 0.0:.2f}']
+    dl = summary.get('deadline') or {}
+    e2e = dl.get('end_to_end') or {}
+    text = (f'deadline: end-to-end latency (odometry published -> both commands) p50 '
+            f'{_ms(e2e, "p50_s")} / p99 {_ms(e2e, "p99_s")} / max {_ms(e2e, "max_s")} ms '
+            f'over {e2e.get("n", 0)} steps')
+    if dl.get('mode') == 'realtime':
+        text += (f'; on time {dl.get("on_time")}, late {dl.get("late")}, missed '
+                 f'{dl.get("missed")}; budget {dl.get("budget_s", 0.0) * 1e3:.2f} ms: '
+                 f'{dl.get("level", "").upper()} {dl.get("message", "")}')
+    lines.append(text)
+    stages = dl.get('stages') or {}
+    if stages:
+        lines.append('deadline: stage outputs back at the plant, p50 / p99 ms: ' + ', '.join(
+            f'{name} {_ms(st, "p50_s")} / {_ms(st, "p99_s")}' for name, st in stages.items()))
+    work = dl.get('node_work') or {}
+    if work:
+        lines.append('deadline: node work (input set complete -> published), p50 / p99 ms: '
+                     + ', '.join(f'{name} {w.get("p50_ms")} / {w.get("p99_ms")}'
+                                 for name, w in work.items()))
+    return lines
 
 
 

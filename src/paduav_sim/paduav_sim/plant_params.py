@@ -96,4 +96,13 @@ PLANT_SPECS = [
               'and the first step (endpoint matching)', 's', 0.0, 60.0, read_only=True),
     ParamSpec('nodes.plant.stop_on_divergence', True, 'end the run on divergence like the '
               'headless runner', read_only=True),
+    ParamSpec('nodes.plant.heartbeat_period', 0.25, 'wall-clock period of the heartbeat on '
+              '/paduav/sim/heartbeat (the nodes tell a waiting plant from a dead one)', 's',
+              0.0, 10.0, low_open=True, read_only=True),
+    ParamSpec('nodes.plant.realtime_grace_periods', 1, 'realtime: timer ticks a step waits '
+              'past its due tick for its own commands before it is taken with the held ones '
+              '(missed)', '', 0, 100, read_only=True),
+    ParamSpec('nodes.plant.latency_budget', 0.005, 'realtime: WARN when the p99 of the '
+              'end-to-end latency (odometry published -> both commands back) exceeds this',
+              's', 0.0, 10.0, low_open=True),
 ]

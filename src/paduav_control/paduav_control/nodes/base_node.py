@@ -3,12 +3,18 @@
 Nothing here is control algorithm: :class:`PaduavNode` declares and validates the node's
 parameters (:mod:`paduav_control.nodes.parameters`), builds the core objects from them, keeps the
 outputs of the last stamp for a re-send, counts accepted and rejected messages, watches inputs
-for staleness (wall clock) and publishes ``/diagnostics``.
+for staleness (:class:`paduav_control.nodes.liveness.InputWatch`: wall clock, against the
+plant's heartbeat), times its work and publishes ``/diagnostics``. In a direct process
+(:mod:`paduav_control.nodes.local_bus`) its publishers and subscriptions of the loop topics are
+in-process.
 """
 
 import time
 
 from paduav_control.core.params import params_from_tree
+from paduav_control.nodes import local_bus
+from paduav_control.nodes.latency import LatencyStats
+from paduav_control.nodes.liveness import InputWatch
 from paduav_control.nodes.parameters import common_specs, tree_from_values, validate_values
 from paduav_control.nodes.timing import NS_PER_S, stamp_to_ns, steady_clock
 from paduav_control.nodes.topics import data_qos, run_status_qos, TOPICS
@@ -45,7 +51,8 @@ class PaduavNode(Node):
             self.declare_parameter(spec.name, spec.default, spec.descriptor())
         self._reconfigure = False  # the declarations above are the initial configuration
         self.counters = {}
-        self._inputs = {}
+        self._watch = InputWatch(self.p('nodes.stale_timeout'))
+        self.work = LatencyStats()  # wall time from a complete input set to the published output
         self._sent_ns, self._sent = None, []
         self._status_level = 0
         self._status_message = 'ok'
@@ -60,6 +67,35 @@ class PaduavNode(Node):
         self.run_finished_at = None
         self.create_subscription(ClockMsg, TOPICS['run_finished'], self._on_run_finished,
                                  run_status_qos())
+        # The plant's heartbeat: while it is fresh, silence on an input that delivered the
+        # plant's current step is the lockstep graph waiting, not staleness (InputWatch).
+        self.create_subscription(ClockMsg, TOPICS['heartbeat'], self._on_heartbeat,
+                                 data_qos(1))
+
+    # in-process delivery (direct layout) ------------------------------------------------------
+    def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
+        """``Node.create_publisher``; on a loop topic of a direct process, a bus publisher."""
+        pub = super().create_publisher(msg_type, topic, qos_profile, **kwargs)
+        bus = local_bus.current()
+        if bus is not None and bus.carries(pub.topic_name):
+            return bus.publisher(pub)
+        return pub
+
+    def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
+        """``Node.create_subscription``; on a loop topic of a direct process, in-process.
+
+        The time source's ``/clock`` subscription comes here too, so in the direct layout no
+        node's clock costs a DDS delivery per step.
+        """
+        bus = local_bus.current()
+        if bus is not None and not kwargs.get('raw', False):
+            name = self.resolve_topic_name(topic)
+            if bus.carries(name):
+                return bus.subscribe(name, callback)
+        return super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
+
+    def _on_heartbeat(self, msg):
+        self._watch.heartbeat(time.monotonic(), stamp_to_ns(msg.clock))
 
     def _on_run_finished(self, msg):
         if self.run_finished_at is None:
@@ -67,6 +103,7 @@ class PaduavNode(Node):
             self.get_logger().info(f'the plant finished its run at t = '
                                    f'{self.run_finished_at:.3f} s: inputs are no longer '
                                    'watched for staleness')
+            self.publish_diagnostics()  # the final counters and latencies, for the summary
 
     # parameters -----------------------------------------------------------------------------
     def _on_set_parameters(self, params):
@@ -136,20 +173,16 @@ class PaduavNode(Node):
         self.counters[key] = self.counters.get(key, 0) + n
 
     def watch_input(self, name, stale_timeout=None):
-        """Register an input whose silence (wall clock) is reported as stale."""
-        self._inputs[name] = {'last': None, 'stale': False, 'timeout': stale_timeout}
+        """Register an input whose silence is reported as stale (:class:`InputWatch`)."""
+        self._watch.add(name, stale_timeout)
         self.counters.setdefault(f'{name}.received', 0)
         self.counters.setdefault(f'{name}.rejected', 0)
 
-    def seen(self, name):
-        """Record that input ``name`` delivered a valid message."""
+    def seen(self, name, ns=None):
+        """Record that input ``name`` delivered a valid message (stamped ``ns``)."""
         self.count(f'{name}.received')
-        info = self._inputs.get(name)
-        if info is not None:
-            if info['stale']:
-                self.get_logger().info(f'input {name} is alive again')
-            info['last'] = time.monotonic()
-            info['stale'] = False
+        if self._watch.seen(name, time.monotonic(), ns):
+            self.get_logger().info(f'input {name} is alive again')
 
     def reject(self, name, exc):
         """Count and log (throttled) a rejected message on input ``name``."""
@@ -163,8 +196,9 @@ class PaduavNode(Node):
         """Convert ``msg`` of input ``name`` with ``convert(msg, *args)``.
 
         A :class:`Rejected` message is counted and logged (:meth:`reject`) and gives None;
-        otherwise the input is marked alive (:meth:`seen`, unless ``mark_seen`` is False) and
-        the converted value is returned.
+        otherwise the input is marked alive (:meth:`seen`, unless ``mark_seen`` is False; the
+        stamp is the first item that every converter here returns) and the converted value is
+        returned.
         """
         try:
             value = convert(msg, *args)
@@ -172,17 +206,22 @@ class PaduavNode(Node):
             self.reject(name, exc)
             return None
         if mark_seen:
-            self.seen(name)
+            self.seen(name, value[0] if isinstance(value, tuple) else None)
         return value
 
     def offer(self, sync, key, ns, value, name=None):
         """Hand ``value`` stamped ``ns`` to ``sync`` (a :class:`StampSynchronizer`) as ``key``.
 
         An input the synchroniser refuses (older than the pending stamps) is counted as
-        ``<name>.late`` (``name`` defaults to ``key``).
+        ``<name>.late`` (``name`` defaults to ``key``). When this input completes a stamp, the
+        wall time of the node's work (core update and publication) is added to ``work``.
         """
+        fired = sync.last_fired
+        start = time.monotonic()
         if not sync.add(key, ns, value):
             self.count(f'{name or key}.late')
+        elif sync.last_fired != fired:
+            self.work.add(time.monotonic() - start)
 
     def set_status(self, level, message):
         """Set the node's diagnostic level (0 OK, 1 WARN, 2 ERROR) and message."""
@@ -193,35 +232,42 @@ class PaduavNode(Node):
         """Mark inputs silent for longer than their timeout; returns their names.
 
         An input that never delivered anything yet is only "waiting" (see
-        :meth:`waiting_inputs`), not stale: start-up order is not a fault.
+        :meth:`waiting_inputs`), not stale: start-up order is not a fault. While the plant's
+        heartbeat says it waits on a step an input already delivered, that input's silence is
+        the lockstep graph waiting, not staleness (:class:`InputWatch`).
         """
-        if self.run_finished_at is not None:
-            return []
-        now = time.monotonic()
-        default = self.p('nodes.stale_timeout')
-        stale = []
-        for name, info in self._inputs.items():
-            if info['last'] is None:
-                continue
-            timeout = info['timeout'] or default
-            if now - info['last'] > timeout:
-                if not info['stale']:
-                    info['stale'] = True
-                    self.count(f'{name}.stale_events')
-                    self.count('stale_events')
-                    self.get_logger().warn(f'input {name} is stale: nothing for '
-                                           f'{now - info["last"]:.1f} s (wall clock)')
-                stale.append(name)
+        self._watch.finished = self.run_finished_at is not None
+        self._watch.default_timeout = self.p('nodes.stale_timeout')
+        newly, stale = self._watch.check(time.monotonic())
+        for name, silence in newly:
+            self.count(f'{name}.stale_events')
+            self.count('stale_events')
+            self.get_logger().warn(f'input {name} is stale: nothing for {silence:.1f} s '
+                                   '(wall clock)')
         return stale
 
     def waiting_inputs(self):
         """Inputs that have not delivered a valid message yet."""
-        return [name for name, info in self._inputs.items() if info['last'] is None]
+        return self._watch.waiting()
+
+    def extra_status(self):
+        """(level, message) a subclass adds to its status, or None (the higher level wins)."""
+        return None
+
+    def diagnostic_values(self):
+        """``{key: value}`` published on ``/diagnostics``: counters and latencies."""
+        values = dict(self.counters)
+        if self.work.count:
+            values.update(self.work.key_values('latency.work'))
+        return values
 
     def publish_diagnostics(self):
         """Publish one ``diagnostic_msgs/DiagnosticArray`` with level, message and counters."""
         stale = self.check_stale()
         level, message = self._status_level, self._status_message
+        extra = self.extra_status()
+        if extra is not None and extra[0] > level:
+            level, message = extra
         waiting = self.waiting_inputs()
         if stale:
             level = max(level, 1)
@@ -237,7 +283,8 @@ class PaduavNode(Node):
         status.name = self.get_fully_qualified_name()
         status.hardware_id = 'paduav'
         status.message = message
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self.counters.items())]
+        status.values = [KeyValue(key=k, value=str(v))
+                         for k, v in sorted(self.diagnostic_values().items())]
         msg.status = [status]
         self._diag_pub.publish(msg)
 

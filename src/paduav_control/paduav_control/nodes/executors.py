@@ -9,6 +9,10 @@ import sys
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
+from paduav_control.nodes import local_bus
+from paduav_control.nodes.timing import steady_clock
+from paduav_control.nodes.topics import LOOP_TOPICS
+
 
 def make_executor(kind='single'):
     """An executor by name: 'single' (SingleThreadedExecutor) or 'events' (EventsExecutor)."""
@@ -43,7 +47,7 @@ def wants_help(argv):
     return '-h' in argv or '--help' in argv
 
 
-def spin_nodes(factories, args=None, until_finished=False, help_text=None):
+def spin_nodes(factories, args=None, until_finished=False, help_text=None, direct=False):
     """Create nodes with ``factories`` in one process and one executor; spin; shut down.
 
     Parameters
@@ -55,13 +59,16 @@ def spin_nodes(factories, args=None, until_finished=False, help_text=None):
     until_finished : bool
         Return as soon as any node sets ``finished`` (the plant at the end of a run) and every
         node with ``drains_after_run`` (the recorder) has finished too.
+    help_text : str, optional
+        Printed (and 0 returned, no node started) on ``-h`` / ``--help``.
+    direct : bool
+        Deliver the loop topics between these nodes in-process (:mod:`local_bus`); every
+        publisher and subscriber of the loop must then be among ``factories``.
 
     Returns
     -------
     int
         Exit code: the first non-zero ``exit_code`` of a node, 1 on an exception, else 0.
-    help_text : str, optional
-        Printed (and 0 returned, no node started) on ``-h`` / ``--help``.
     """
     argv = sys.argv if args is None else list(args)
     if wants_help(argv[1:]):
@@ -80,7 +87,11 @@ def spin_nodes(factories, args=None, until_finished=False, help_text=None):
     code = 0
     try:
         executor = make_executor(kind)
+        bus = local_bus.install(local_bus.LocalBus(LOOP_TOPICS)) if direct else None
         nodes = [factory() for factory in factories]
+        if bus is not None:
+            local_bus.uninstall()
+            bus.set_timer(nodes[0].create_timer(0.0, bus.drain, clock=steady_clock()))
         for node in nodes:
             executor.add_node(node)
         while rclpy.ok():

@@ -115,7 +115,7 @@ class ReferenceNode(PaduavNode):
         if self.take_reconfigure():
             self._build()
         ns = stamp_to_ns(msg.clock)
-        self.seen('clock')
+        self.seen('clock', ns)
         if self.p('reference.source') == 'relay' and self._relayed is not None:
             ref = self._relayed
         else:

@@ -25,7 +25,15 @@ TOPICS = {
     'ground_truth_joints': '/paduav/sim/ground_truth/joint_states',
     'diagnostics': '/diagnostics',
     'run_finished': '/paduav/sim/run_finished',
+    'heartbeat': '/paduav/sim/heartbeat',
 }
+
+# The loop topics: delivered in-process in the direct layout (:mod:`local_bus`); the others
+# (diagnostics, run status, heartbeat, reference_in, ground truth) always travel on DDS.
+LOOP_TOPICS = tuple(TOPICS[k] for k in (
+    'clock', 'odom', 'joint_states', 'reference', 'force_command', 'attitude_setpoint',
+    'body_wrench')) + tuple(TOPICS[k].format(i=i) for k in ('allocation', 'command')
+                            for i in (1, 2))
 
 QOS_DEPTH = 10
 
