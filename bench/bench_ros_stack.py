@@ -81,23 +81,9 @@ def run_stack(executor, composed, duration, domain, work, probe, timeout, mode='
     argv = [sys.executable, '-m', 'paduav_control.nodes.stack', '--scenario', 'case1',
             '--duration', str(duration), '--executor', executor, '--no-plots',
             '--out', out_dir, '--domain-id', str(domain), '--command-timeout', '5',
-            '--mode', mode]
-    if composed:
-        argv.append('--composed')
+            '--mode', mode, '--layout', 'composed' if composed else 'processes']
     t0 = time.perf_counter()
-    with open(log_path, 'w', encoding='utf-8') as log:
-        proc = subprocess.Popen(argv, env=env, stdout=log, stderr=subprocess.STDOUT,
-                                start_new_session=True)
-        try:
-            code = proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGINT)
-            try:
-                code = proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                code = proc.wait()
-            code = f'timeout ({code})'
+    code = common.run_logged(argv, env, log_path, timeout)
     wall = time.perf_counter() - t0
     data = None
     if probe_proc is not None:

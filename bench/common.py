@@ -34,6 +34,29 @@ def private_domain_id():
     return _LEASE[-1].domain_id
 
 
+def run_logged(argv, env, log_path, timeout):
+    """Run ``argv`` (own session) with its output in ``log_path``; returns the exit code.
+
+    Past ``timeout`` [s] the process group gets SIGINT, then SIGKILL 20 s later; the code is
+    then the string ``'timeout (<code>)'``.
+    """
+    import signal
+    import subprocess
+    with open(log_path, 'w', encoding='utf-8') as log:
+        proc = subprocess.Popen(argv, env=env, stdout=log, stderr=subprocess.STDOUT,
+                                start_new_session=True)
+        try:
+            return proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGINT)
+            try:
+                code = proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                code = proc.wait()
+            return f'timeout ({code})'
+
+
 def make_executor(kind):
     """An rclpy executor: ``'events'`` (rclpy.experimental.EventsExecutor) or ``'single'``."""
     if kind == 'events':

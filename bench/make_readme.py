@@ -12,7 +12,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 RESULTS = os.path.join(HERE, 'results')
 README = os.path.join(HERE, 'README.md')
 BEGIN, END = '<!-- results:begin -->', '<!-- results:end -->'
-ORDER = ('controller', 'simulator', 'profile', 'ros_stack', 'bridge')
+ORDER = ('controller', 'simulator', 'profile', 'ros_stack', 'realtime', 'bridge')
 
 
 def load():

@@ -284,3 +284,46 @@ class Probe:
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
+
+
+DROP_HOOK = '''
+"""Test hook (imported at start-up via PYTHONPATH): one node loses one of its outputs."""
+import os
+if os.environ.get('PADUAV_TEST_DROP_NODE'):
+    from paduav_control.nodes import base_node as _base_node
+
+    _orig = _base_node.PaduavNode.send
+    _node = os.environ['PADUAV_TEST_DROP_NODE']
+    _stamp = os.environ.get('PADUAV_TEST_DROP_STAMP')
+    _done = []
+
+    def _send(self, ns, publisher, msg):
+        if not _done and self.get_name() == _node and (_stamp is None or ns == int(_stamp)):
+            _done.append(ns)               # kept for a re-send, never published: lost
+            if self._sent_ns != ns:
+                self._sent_ns, self._sent = ns, []
+            self._sent.append((publisher, msg))
+            print('test hook: dropped the output of', _node, 'stamped', ns, flush=True)
+            return
+        return _orig(self, ns, publisher, msg)
+
+    _base_node.PaduavNode.send = _send
+'''
+
+
+def drop_output_env(tmp_path, node, stamp_ns=None, **extra):
+    """:func:`private_env` whose processes load a hook: ``node`` loses one output.
+
+    The output stamped ``stamp_ns`` (the first one when None) is computed and kept for a
+    re-send but never published, as a full queue or an unmatched publisher would lose it. The
+    hook is a ``sitecustomize`` module on ``PYTHONPATH``; it prints ``test hook: dropped the
+    output of NODE stamped NS``.
+    """
+    hook = tmp_path / 'hook'
+    hook.mkdir(exist_ok=True)
+    (hook / 'sitecustomize.py').write_text(DROP_HOOK, encoding='utf-8')
+    if stamp_ns is not None:
+        extra['PADUAV_TEST_DROP_STAMP'] = int(stamp_ns)
+    env = private_env(PADUAV_TEST_DROP_NODE=node, **extra)
+    env['PYTHONPATH'] = f'{hook}{os.pathsep}{env.get("PYTHONPATH", "")}'
+    return env

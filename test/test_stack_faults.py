@@ -9,12 +9,12 @@
 """
 
 import math
-import os
 import signal
 import time
 
 from stack_support import (
     AGREEMENT_TOL,
+    drop_output_env,
     headless,
     max_difference,
     node_commands,
@@ -248,30 +248,6 @@ def test_late_joining_nodes_get_the_first_step_again_and_the_run_stays_exact(tmp
             proc.kill()
 
 
-_DROP_ONE = '''
-"""Test hook (imported at start-up via PYTHONPATH): joint_tracker2 loses one command."""
-import os
-if os.environ.get('PADUAV_TEST_DROP_STAMP'):
-    from paduav_control.nodes import base_node as _base_node
-
-    _orig = _base_node.PaduavNode.send
-    _stamp = int(os.environ['PADUAV_TEST_DROP_STAMP'])
-    _done = []
-
-    def _send(self, ns, publisher, msg):
-        if ns == _stamp and not _done and self.get_name() == 'joint_tracker2':
-            _done.append(ns)               # kept for a re-send, never published: lost
-            if self._sent_ns != ns:
-                self._sent_ns, self._sent = ns, []
-            self._sent.append((publisher, msg))
-            print('test hook: dropped the command of joint_tracker2 stamped', ns, flush=True)
-            return
-        return _orig(self, ns, publisher, msg)
-
-    _base_node.PaduavNode.send = _send
-'''
-
-
 def test_a_lost_command_is_recovered_by_resending_the_step(tmp_path):
     """A command lost in transit costs a re-sent step, not a timeout: the run is the clean one.
 
@@ -281,17 +257,13 @@ def test_a_lost_command_is_recovered_by_resending_the_step(tmp_path):
     answer; the run must equal the headless one with no timeout.
     """
     require_ros()
-    hook = tmp_path / 'hook'
-    hook.mkdir()
-    (hook / 'sitecustomize.py').write_text(_DROP_ONE, encoding='utf-8')
-    env = private_env(PADUAV_TEST_DROP_STAMP=200_000_000)
-    env['PYTHONPATH'] = f'{hook}{os.pathsep}{env.get("PYTHONPATH", "")}'
+    env = drop_output_env(tmp_path, 'joint_tracker2', 200_000_000)
     out = tmp_path / 'run'
     duration, seed = 1.0, 2
     code, text = run_stack('--scenario', 'case1', '--duration', duration, '--seed', seed,
                            '--out', out, '--no-plots', env=env)
     assert code == 0, text[-3000:]
-    assert 'test hook: dropped the command of joint_tracker2 stamped 200000000' in text, \
+    assert 'test hook: dropped the output of joint_tracker2 stamped 200000000' in text, \
         text[-3000:]
     assert 'sending the step again' in text, text[-3000:]
     summary, table = read_outputs(out)

@@ -9,10 +9,9 @@ nothing stale (the plant's heartbeat says it is alive and waiting on the step th
 delivered), re-send step 0 every ``resend_after``, and still be exactly the headless run.
 """
 
-import os
-
 from stack_support import (
     AGREEMENT_TOL,
+    drop_output_env,
     headless,
     max_difference,
     node_commands,
@@ -23,28 +22,6 @@ from stack_support import (
     require_ros,
     run_stack,
 )
-
-DROP_FIRST = '''
-"""Test hook (imported at start-up via PYTHONPATH): a node loses its first output."""
-import os
-if os.environ.get('PADUAV_TEST_DROP_NODE'):
-    from paduav_control.nodes import base_node as _base_node
-
-    _orig = _base_node.PaduavNode.send
-    _done = []
-
-    def _send(self, ns, publisher, msg):
-        if not _done and self.get_name() == os.environ['PADUAV_TEST_DROP_NODE']:
-            _done.append(ns)               # kept for a re-send, never published: lost
-            if self._sent_ns != ns:
-                self._sent_ns, self._sent = ns, []
-            self._sent.append((publisher, msg))
-            print('test hook: dropped the first output of', self.get_name(), flush=True)
-            return
-        return _orig(self, ns, publisher, msg)
-
-    _base_node.PaduavNode.send = _send
-'''
 
 
 def _assert_nothing_stale(text, summary):
@@ -57,11 +34,7 @@ def _assert_nothing_stale(text, summary):
 def test_a_lost_first_command_costs_a_resent_step_and_nothing_is_stale(tmp_path):
     """joint_tracker1's answer to step 0 is lost; the graph waits for the re-sent step 0."""
     require_ros()
-    hook = tmp_path / 'hook'
-    hook.mkdir()
-    (hook / 'sitecustomize.py').write_text(DROP_FIRST, encoding='utf-8')
-    env = private_env(PADUAV_TEST_DROP_NODE='joint_tracker1')
-    env['PYTHONPATH'] = f'{hook}{os.pathsep}{env.get("PYTHONPATH", "")}'
+    env = drop_output_env(tmp_path, 'joint_tracker1')
     out = tmp_path / 'run'
     duration, seed = 1.0, 3
     # the stale timeout below the re-send period: without the heartbeat every node that
@@ -71,7 +44,7 @@ def test_a_lost_first_command_costs_a_resent_step_and_nothing_is_stale(tmp_path)
                            '--ros-arg=-p', '--ros-arg=nodes.plant.resend_after:=3.0',
                            '--ros-arg=-p', '--ros-arg=nodes.stale_timeout:=1.0', env=env)
     assert code == 0, text[-4000:]
-    assert 'test hook: dropped the first output of joint_tracker1' in text, text[-4000:]
+    assert 'test hook: dropped the output of joint_tracker1 stamped 0' in text, text[-4000:]
     assert 'sending it again' in text, text[-4000:]
     summary, table = read_outputs(out)
     assert summary['stack_counters']['startup_retries'] >= 1
