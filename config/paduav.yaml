@@ -83,6 +83,12 @@
         wait_for_graph: true      # lockstep: start when every node of the stack is connected
         startup_timeout: 60.0     # s (wall), then start anyway (reported)
         startup_settle: 0.5       # s (wall), between a complete graph and the first step
+        heartbeat_period: 0.25    # s (wall), period of /paduav/sim/heartbeat: the nodes tell a
+                                  # plant that waits (graph, a command) from a dead one
+        realtime_grace_periods: 1  # realtime: ticks a step waits past its due tick for its own
+                                  # commands (late), then it holds the newest ones (missed)
+        latency_budget: 0.005     # s (wall), realtime: WARN when the end-to-end latency p99
+                                  # (odometry published -> both commands back) exceeds it
     stack:                        # the `stack` runner (paduav_control.nodes.stack)
       executor: single            # single (SingleThreadedExecutor) | events (EventsExecutor)
       layout: processes           # lockstep default: processes | composed | direct
