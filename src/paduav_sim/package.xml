@@ -12,6 +12,7 @@
 
   <build_depend>python3-dev</build_depend>
 
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>paduav_control</exec_depend>
