@@ -96,8 +96,17 @@
         visualization_rate: 20.0  # Hz (sim), markers and /tf while subscribed; 0 off
         tf_joints: true           # /tf also base_link -> subplane1/2 (false: leave them to
                                   # robot_state_publisher)
+        heartbeat_period: 0.25    # s (wall), period of /paduav/sim/heartbeat: the nodes tell a
+                                  # plant that waits (graph, a command) from a dead one
+        realtime_grace_periods: 1  # realtime: ticks a step waits past its due tick for its own
+                                  # commands (late), then it holds the newest ones (missed)
+        latency_budget: 0.005     # s (wall), realtime: WARN when the end-to-end latency p99
+                                  # (odometry published -> both commands back) exceeds it
     stack:                        # the `stack` runner (paduav_control.nodes.stack)
       executor: single            # single (SingleThreadedExecutor) | events (EventsExecutor)
+      layout: processes           # lockstep default: processes | composed | direct
+      realtime_layout: direct     # --mode realtime default: one process, loop topics in-process
+      realtime_executor: events   # --mode realtime default executor
       stop_grace: 8.0             # s, SIGINT -> SIGTERM -> SIGKILL grace when stopping
     recording:                    # `stack --record BAG` (rosbags library, rosbag2 format)
       storage: mcap               # mcap | sqlite3

@@ -6,7 +6,6 @@ Every assertion is on sim-time results (trajectory rows, counters), never on wal
 """
 
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -38,11 +37,23 @@ def require_ros():
     pytest.importorskip('paduav_sim.plant_node')
 
 
+# Domain leases taken by the running test; ``conftest.py`` releases them when it ends.
+LEASES = []
+
+
 def private_env(**extra):
-    """Environment with a private ROS domain so concurrent runs on the machine do not mix."""
+    """Environment with a ROS domain of its own, leased for the running test.
+
+    The id is an exclusive lease (:mod:`paduav_control.domain_lease`, a lock file per id shared
+    by every run on the host, ``scripts/test``'s own id included), so suites running at the same
+    time never share a domain; the fixture in ``conftest.py`` gives it back after the test,
+    once its processes are gone.
+    """
+    from paduav_control.domain_lease import lease_domain
+    lease = lease_domain()
+    LEASES.append(lease)
     env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(random.Random(os.getpid() * 7919 + time.time_ns()).randint(
-        1, 100))
+    env['ROS_DOMAIN_ID'] = str(lease.domain_id)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = env.get('ROS_AUTOMATIC_DISCOVERY_RANGE',
                                                    'LOCALHOST')
     env['PYTHONUNBUFFERED'] = '1'
@@ -204,13 +215,16 @@ def pid_alive(pid):
 class Probe:
     """An rclpy node of the test process in the run's ROS domain (own context).
 
-    Collects the newest ``/diagnostics`` status per node name in ``statuses``.
+    Collects the newest ``/diagnostics`` status per node name in ``statuses`` and the newest
+    sim time of ``/clock`` in ``sim_time`` (None before the first tick), so that a test waits
+    for the run to reach a sim time (an event) rather than for some wall-clock seconds.
     """
 
     def __init__(self, env, name='test_probe'):
         from diagnostic_msgs.msg import DiagnosticArray
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
+        from rosgraph_msgs.msg import Clock
 
         from paduav_control.nodes.topics import data_qos
         self.context = rclpy.Context()
@@ -219,11 +233,27 @@ class Probe:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.statuses = {}
+        self._status_counts = {}
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag,
                                       data_qos())
+        self.sim_time = None
+        self.node.create_subscription(Clock, '/clock', self._on_clock, data_qos())
+
+    def _on_clock(self, msg):
+        self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
+
+    def wait_sim_time(self, t, timeout=120.0):
+        """Spin until ``/clock`` has reached ``t`` [s]; returns False after ``timeout`` [s]."""
+        return self.spin_until(lambda: self.sim_time is not None and self.sim_time >= t,
+                               timeout)
+
+    def count_statuses(self, node):
+        """How many ``/diagnostics`` statuses of ``node`` have arrived (heartbeats to wait on)."""
+        return self._status_counts.get(node, 0)
 
     def _on_diag(self, msg):
         for status in msg.status:
+            self._status_counts[status.name] = self._status_counts.get(status.name, 0) + 1
             values = {kv.key: kv.value for kv in status.values}
             self.statuses[status.name] = (status.level[0] if isinstance(status.level, bytes)
                                           else int(status.level), status.message, values)
@@ -254,3 +284,46 @@ class Probe:
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
+
+
+DROP_HOOK = '''
+"""Test hook (imported at start-up via PYTHONPATH): one node loses one of its outputs."""
+import os
+if os.environ.get('PADUAV_TEST_DROP_NODE'):
+    from paduav_control.nodes import base_node as _base_node
+
+    _orig = _base_node.PaduavNode.send
+    _node = os.environ['PADUAV_TEST_DROP_NODE']
+    _stamp = os.environ.get('PADUAV_TEST_DROP_STAMP')
+    _done = []
+
+    def _send(self, ns, publisher, msg):
+        if not _done and self.get_name() == _node and (_stamp is None or ns == int(_stamp)):
+            _done.append(ns)               # kept for a re-send, never published: lost
+            if self._sent_ns != ns:
+                self._sent_ns, self._sent = ns, []
+            self._sent.append((publisher, msg))
+            print('test hook: dropped the output of', _node, 'stamped', ns, flush=True)
+            return
+        return _orig(self, ns, publisher, msg)
+
+    _base_node.PaduavNode.send = _send
+'''
+
+
+def drop_output_env(tmp_path, node, stamp_ns=None, **extra):
+    """:func:`private_env` whose processes load a hook: ``node`` loses one output.
+
+    The output stamped ``stamp_ns`` (the first one when None) is computed and kept for a
+    re-send but never published, as a full queue or an unmatched publisher would lose it. The
+    hook is a ``sitecustomize`` module on ``PYTHONPATH``; it prints ``test hook: dropped the
+    output of NODE stamped NS``.
+    """
+    hook = tmp_path / 'hook'
+    hook.mkdir(exist_ok=True)
+    (hook / 'sitecustomize.py').write_text(DROP_HOOK, encoding='utf-8')
+    if stamp_ns is not None:
+        extra['PADUAV_TEST_DROP_STAMP'] = int(stamp_ns)
+    env = private_env(PADUAV_TEST_DROP_NODE=node, **extra)
+    env['PYTHONPATH'] = f'{hook}{os.pathsep}{env.get("PYTHONPATH", "")}'
+    return env

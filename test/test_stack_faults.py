@@ -9,12 +9,12 @@
 """
 
 import math
-import os
 import signal
 import time
 
 from stack_support import (
     AGREEMENT_TOL,
+    drop_output_env,
     headless,
     max_difference,
     node_commands,
@@ -35,14 +35,14 @@ def test_killed_node_is_detected_by_the_plant_and_state_goes_stale(tmp_path):
     env = private_env()
     out = tmp_path / 'run'
     cmds = node_commands('--scenario', 'case1', '--duration', 60, '--seed', 1, '--out', out,
-                         '--no-plots', '--command-timeout', 1.0,
+                         '--no-plots', '--command-timeout', 3.0,
                          '--ros-arg=-p', '--ros-arg=nodes.plant.max_consecutive_timeouts:=3',
                          '--ros-arg=-p', '--ros-arg=nodes.stale_timeout:=1.0')
     procs = {name: Proc(argv, env) for name, argv in cmds}
     probe = Probe(env)
     try:
-        assert procs['plant'].wait_for('starting the lockstep run', 60), procs['plant'].text
-        probe.spin(2.0)  # the run goes on
+        assert procs['plant'].wait_for('starting the lockstep run', 120), procs['plant'].text
+        assert probe.wait_sim_time(0.2), procs['plant'].text[-3000:]  # the run goes on
         assert procs['plant'].proc.poll() is None
         # WHEN a joint tracker dies without a word
         procs['joint_tracker1'].proc.send_signal(signal.SIGKILL)
@@ -79,9 +79,10 @@ def test_stack_runner_reports_a_dead_process_and_stops_all(tmp_path):
     out = tmp_path / 'run'
     stack = Proc(stack_command('--scenario', 'case1', '--duration', 60, '--out', out,
                                '--no-plots'), env)
+    probe = Probe(env)
     try:
-        assert stack.wait_for('starting the lockstep run', 60), stack.text
-        time.sleep(1.0)
+        assert stack.wait_for('starting the lockstep run', 120), stack.text
+        assert probe.wait_sim_time(0.1), stack.text[-3000:]  # 20 steps have run
         pids = started_pids(stack.text)
         assert len(pids) == 7
         import os
@@ -95,6 +96,7 @@ def test_stack_runner_reports_a_dead_process_and_stops_all(tmp_path):
         summary, table = read_outputs(out)
         assert summary['abort_reason'] == 'interrupted' and len(table['t']) > 10
     finally:
+        probe.close()
         stack.kill()
 
 
@@ -103,9 +105,10 @@ def test_ctrl_c_stops_every_process_cleanly(tmp_path):
     env = private_env()
     stack = Proc(stack_command('--scenario', 'case2', '--duration', 60, '--out',
                                tmp_path / 'run', '--no-plots'), env)
+    probe = Probe(env)
     try:
-        assert stack.wait_for('starting the lockstep run', 60), stack.text
-        time.sleep(1.0)
+        assert stack.wait_for('starting the lockstep run', 120), stack.text
+        assert probe.wait_sim_time(0.05), stack.text[-3000:]
         pids = started_pids(stack.text)
         stack.signal(signal.SIGINT)
         code = stack.wait(60)
@@ -117,6 +120,7 @@ def test_ctrl_c_stops_every_process_cleanly(tmp_path):
         summary, _ = read_outputs(tmp_path / 'run')
         assert summary['abort_reason'] == 'interrupted'
     finally:
+        probe.close()
         stack.kill()
 
 
@@ -172,7 +176,7 @@ def test_malformed_messages_are_rejected_counted_and_harmless(tmp_path):
     probe = Probe(env)
     pubs = {}
     try:
-        assert stack.wait_for('starting the lockstep run', 60), stack.text
+        assert stack.wait_for('starting the lockstep run', 120), stack.text
         sent = 0
         while stack.proc.poll() is None:
             for topic, msg in _garbage(int(time.time() * 1e9) % 10**9 + 10**9):
@@ -229,7 +233,7 @@ def test_late_joining_nodes_get_the_first_step_again_and_the_run_stays_exact(tmp
     plant = Proc(cmds.pop('plant'), env)
     others = []
     try:
-        assert plant.wait_for('sending it again', 60), plant.text
+        assert plant.wait_for('sending it again', 120), plant.text
         others = [Proc(argv, env) for argv in cmds.values()]
         assert plant.wait(120) == 0, plant.text[-3000:]
         summary, table = read_outputs(out)
@@ -244,30 +248,6 @@ def test_late_joining_nodes_get_the_first_step_again_and_the_run_stays_exact(tmp
             proc.kill()
 
 
-_DROP_ONE = '''
-"""Test hook (imported at start-up via PYTHONPATH): joint_tracker2 loses one command."""
-import os
-if os.environ.get('PADUAV_TEST_DROP_STAMP'):
-    from paduav_control.nodes import base_node as _base_node
-
-    _orig = _base_node.PaduavNode.send
-    _stamp = int(os.environ['PADUAV_TEST_DROP_STAMP'])
-    _done = []
-
-    def _send(self, ns, publisher, msg):
-        if ns == _stamp and not _done and self.get_name() == 'joint_tracker2':
-            _done.append(ns)               # kept for a re-send, never published: lost
-            if self._sent_ns != ns:
-                self._sent_ns, self._sent = ns, []
-            self._sent.append((publisher, msg))
-            print('test hook: dropped the command of joint_tracker2 stamped', ns, flush=True)
-            return
-        return _orig(self, ns, publisher, msg)
-
-    _base_node.PaduavNode.send = _send
-'''
-
-
 def test_a_lost_command_is_recovered_by_resending_the_step(tmp_path):
     """A command lost in transit costs a re-sent step, not a timeout: the run is the clean one.
 
@@ -277,17 +257,13 @@ def test_a_lost_command_is_recovered_by_resending_the_step(tmp_path):
     answer; the run must equal the headless one with no timeout.
     """
     require_ros()
-    hook = tmp_path / 'hook'
-    hook.mkdir()
-    (hook / 'sitecustomize.py').write_text(_DROP_ONE, encoding='utf-8')
-    env = private_env(PADUAV_TEST_DROP_STAMP=200_000_000)
-    env['PYTHONPATH'] = f'{hook}{os.pathsep}{env.get("PYTHONPATH", "")}'
+    env = drop_output_env(tmp_path, 'joint_tracker2', 200_000_000)
     out = tmp_path / 'run'
     duration, seed = 1.0, 2
     code, text = run_stack('--scenario', 'case1', '--duration', duration, '--seed', seed,
                            '--out', out, '--no-plots', env=env)
     assert code == 0, text[-3000:]
-    assert 'test hook: dropped the command of joint_tracker2 stamped 200000000' in text, \
+    assert 'test hook: dropped the output of joint_tracker2 stamped 200000000' in text, \
         text[-3000:]
     assert 'sending the step again' in text, text[-3000:]
     summary, table = read_outputs(out)

@@ -454,11 +454,26 @@ NODES = {
         'tf_joints': Key(BOOL, '', 'also publish base_link -> subplane1/2 on /tf (false: '
                          'robot_state_publisher does, from the ground-truth joint states)',
                          read_only=True),
+        'heartbeat_period': _pos('s', 'wall-clock period of the heartbeat on '
+                                 '/paduav/sim/heartbeat (the nodes tell a waiting plant from '
+                                 'a dead one)', 10.0, read_only=True),
+        'realtime_grace_periods': Key(INT, '', 'realtime: timer ticks a step waits past its due '
+                                      'tick for its own commands before it is taken with the '
+                                      'held ones (missed)', 0, 100, read_only=True),
+        'latency_budget': _pos('s', 'realtime: WARN when the p99 of the end-to-end latency '
+                               '(odometry published -> both commands back) exceeds this', 10.0),
     },
 }
 
 STACK = {
     'executor': Key(STR, '', 'executor of every node process', choices=('single', 'events')),
+    'layout': Key(STR, '', 'lockstep default layout: processes (one per node), composed (one '
+                  'process) or direct (one process, loop topics in-process)',
+                  choices=('processes', 'composed', 'direct')),
+    'realtime_layout': Key(STR, '', '--mode realtime default layout',
+                           choices=('processes', 'composed', 'direct')),
+    'realtime_executor': Key(STR, '', '--mode realtime default executor',
+                             choices=('single', 'events')),
     'stop_grace': _pos('s', 'SIGINT -> SIGTERM -> SIGKILL grace when stopping', 3600.0),
 }
 

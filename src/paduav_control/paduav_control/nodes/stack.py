@@ -3,7 +3,8 @@
 Usage::
 
     stack --scenario case1 [--controller singularity_free|baseline] [--duration S] [--seed N]
-          [--ideal] [--mode lockstep|realtime] [--out DIR] [--composed]
+          [--ideal] [--mode lockstep|realtime] [--out DIR]
+          [--layout processes|composed|direct] [--composed]
           [--executor single|events] [--record BAG [--bag-storage mcap|sqlite3]]
           [--config PATH] [--domain-id N] [--no-plots] [--command-timeout S]
           [--ros-args -p NAME:=VALUE ... --params-file FILE ... -r FROM:=TO ...]
@@ -17,10 +18,15 @@ stack checks the scenario and the parameters before it starts anything, writes t
 parameters to ``DIR/params.yaml`` and gives every node that one file (``--params-file``);
 other ROS arguments (``-r`` remaps, ``--log-level``) are passed to every node.
 
-Each node runs as its own process (``python -m paduav_control.nodes.<node>`` and
-``python -m paduav_sim.plant_node``, with ``--ros-args --params-file config/paduav.yaml``), or all
-of them in one process and one executor with ``--composed``
-(``python -m paduav_sim.plant_node --composed``). Their output is forwarded line by
+Layouts (``--layout``): ``processes``, each node its own process
+(``python -m paduav_control.nodes.<node>`` and ``python -m paduav_sim.plant_node``, with
+``--ros-args --params-file config/paduav.yaml``); ``composed`` (= ``--composed``), all of them in
+one process and one executor (``python -m paduav_sim.plant_node --composed``); ``direct``, the
+composed process with the loop topics delivered in-process
+(:mod:`paduav_control.nodes.local_bus`; still published on DDS for other listeners). Defaults:
+``stack.layout`` (processes) in lockstep, ``stack.realtime_layout`` (direct) with
+``stack.realtime_executor`` (events) in realtime, where the deadline needs the fewest hops.
+Their output is forwarded line by
 line with a ``[name]`` prefix. The run ends when the plant has simulated the duration (it writes
 ``DIR/trajectory.csv``, ``summary.json`` and the plots like the headless ``scenario`` runner);
 Ctrl-C (SIGINT) or SIGTERM stops every process cleanly (SIGINT, then SIGTERM, then SIGKILL after
@@ -57,6 +63,7 @@ NODE_MODULES = (
 )
 DELAY_KEYS = ('position', 'velocity', 'attitude', 'angular_velocity', 'joint_angle',
               'joint_rate')
+LAYOUTS = ('processes', 'composed', 'direct')
 EXIT_NODE_DIED = cli.EXIT_NODE_DIED
 RECORDER_DRAIN_WAIT = 15.0  # s (wall): the recorder's own drain, at most 10 s, plus margin
 EXIT_INTERRUPTED = cli.EXIT_INTERRUPTED
@@ -78,10 +85,14 @@ def build_parser():
     ap.add_argument('--out', default=None,
                     help='output directory (default: out/<scenario>-<controller>)')
     ap.add_argument('--no-plots', action='store_true')
-    ap.add_argument('--composed', action='store_true',
-                    help='all nodes in one process and one executor')
+    ap.add_argument('--layout', default=None, choices=LAYOUTS,
+                    help='processes: one per node; composed: one process; direct: one process, '
+                         'loop topics in-process (default: stack.layout, or '
+                         'stack.realtime_layout with --mode realtime)')
+    ap.add_argument('--composed', action='store_true', help='= --layout composed')
     ap.add_argument('--executor', default=None, choices=('single', 'events'),
-                    help='default: stack.executor of the configuration')
+                    help='default: stack.executor of the configuration, or '
+                         'stack.realtime_executor with --mode realtime')
     ap.add_argument('--record', default=None, metavar='BAG', help='record a rosbag2 bag')
     ap.add_argument('--bag-storage', default=None, choices=('mcap', 'sqlite3'),
                     help='default: recording.storage of the configuration')
@@ -145,7 +156,14 @@ def configure(opts, ros_args):
     opts.scenario_name = spec['name']
     opts.controller = opts.controller or tree['nodes']['controller']
     opts.mode = opts.mode or tree['nodes']['plant']['mode']
-    opts.executor = opts.executor or tree['stack']['executor']
+    realtime = opts.mode == 'realtime'
+    if getattr(opts, 'composed', False):
+        opts.layout = opts.layout or 'composed'
+    if getattr(opts, 'layout', None) is None:
+        opts.layout = tree['stack']['realtime_layout' if realtime else 'layout']
+    opts.composed = opts.layout in ('composed', 'direct')
+    opts.executor = opts.executor or tree['stack']['realtime_executor' if realtime
+                                                   else 'executor']
     opts.bag_storage = opts.bag_storage or tree['recording']['storage']
     opts.stop_grace = float(tree['stack']['stop_grace'])
     tree['nodes']['controller'] = opts.controller
@@ -228,9 +246,11 @@ def process_commands(opts, python=None):
         from paduav_sim.sitl import stack_processes
         sitl_procs, sitl_args = stack_processes(opts, python)
         plant = plant + sitl_args
-    if opts.composed:
+    if opts.layout in ('composed', 'direct'):
         argv = [python, '-m', 'paduav_sim.plant_node', '--composed', '--executor',
                 opts.executor]
+        if opts.layout == 'direct':
+            argv.append('--direct')
         if opts.record:
             argv += ['--record', os.path.abspath(opts.record), '--bag-storage', opts.bag_storage]
         return [('composed', argv + ['--ros-args'] + common + plant)] + sitl_procs

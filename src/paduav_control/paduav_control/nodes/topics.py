@@ -28,7 +28,15 @@ TOPICS = {
     'visualization': '/paduav/visualization',   # plant: MarkerArray of the vehicle, in world
     'tf': '/tf',                                 # plant: world -> base_link -> subplane1/2
     'robot_description': '/robot_description',   # plant: the URDF (latched)
+    'heartbeat': '/paduav/sim/heartbeat',
 }
+
+# The loop topics: delivered in-process in the direct layout (:mod:`local_bus`); the others
+# (diagnostics, run status, heartbeat, reference_in, ground truth) always travel on DDS.
+LOOP_TOPICS = tuple(TOPICS[k] for k in (
+    'clock', 'odom', 'joint_states', 'reference', 'force_command', 'attitude_setpoint',
+    'body_wrench')) + tuple(TOPICS[k].format(i=i) for k in ('allocation', 'command')
+                            for i in (1, 2))
 
 QOS_DEPTH = 10
 
