@@ -4,9 +4,10 @@
 # 100 runs of each case end with final (last 2 s) body-x error <= 5 deg, position error
 # <= 0.1 m, no divergence. Format: docs/campaigns.md. Units SI; keys ending in _deg are degrees.
 #
-# params.* set the controller's model and the plant default (delays, noise and disturbance are
-# plant-side effects the controller does not model); plant.* set only the plant's truth, so
-# the controller keeps config/paduav.yaml's vehicle. Each path has its own draw per run.
+# params.* go into the scenario's params: block (the controller's model, and the delays, noise
+# and disturbance of the simulated world, effects the controller does not model); plant.* into
+# its plant: block (docs/scenarios.md: the plant's truth only), so the controller keeps
+# config/paduav.yaml's vehicle. Each path has its own draw per run.
 campaign: stressed
 description: delays and noise 1-2x, rotor lag 0-50 ms, force noise 0.3-1 N, mass +-10 %, inertia +-20 % unknown
 interval: wilson

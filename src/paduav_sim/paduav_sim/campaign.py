@@ -30,14 +30,16 @@ design). The table is sorted by group and run index, so 1 worker, N workers or a
 write the same bytes.
 
 Resume: every finished run is appended to ``DIR/journal.jsonl`` under a SHA-256 key of its
-full description (the scenario mapping with the drawn values set, the parameter file's tree,
-controller, seed, metric settings and a fingerprint of the simulator and control-core
+full description (the scenario mapping with the drawn values set, the validated parameter
+tree, controller, seed, metric settings and a fingerprint of the simulator and control-core
 sources). A second invocation skips the runs whose key is in the journal; a changed spec,
 parameter file or code gives new keys, so stale results are never reused. Criteria and
 targets are applied when the table is written, so changing them re-scores without re-running.
 
-The adapter (:func:`apply_values`, :func:`materialize`) is the only code that knows how a
-drawn mapping becomes a run of :func:`paduav_sim.scenario.run`; see its docstrings.
+A drawn run becomes a flight the one way every scenario does: :func:`apply_values` sets the
+dotted paths in the scenario mapping as written, :func:`paduav_sim.scenario.resolve` validates
+it over the campaign's parameter tree (:func:`resolve_run`), :func:`paduav_sim.scenario.run`
+flies it (:func:`execute`).
 """
 
 import argparse
@@ -54,15 +56,12 @@ import zlib
 
 import numpy as np
 
-from paduav_control.core.params import (
-    convert_degrees,
-    default_config_path,
-    params_from_tree,
-    ParamsError,
-    VehicleParams,
-)
+from paduav_control.core.params import default_config_path, load_tree, params_from_tree, read_yaml
+from paduav_control.core.scenarios import find_yaml
+from paduav_control.core.schema import ConfigError, flatten, INITIAL, PARAMS_SCHEMA, PLANT_SCHEMA
 
 from . import scenario as scenario_mod
+from .world import plant_tree
 
 INTERVALS = ('wilson', 'clopper_pearson')
 CONTROLLERS = ('singularity_free', 'baseline')
@@ -102,16 +101,6 @@ TOP_KEYS = ('campaign', 'description', 'interval', 'confidence', 'groups') + GRO
 GROUP_ONLY_KEYS = ('name',)
 DIST_KINDS = ('uniform', 'normal', 'choice', 'scale')
 DIST_KEYS = DIST_KINDS + ('clip',)
-
-# scenario keys (today's format, paduav_sim.scenario.initial_state) with their defaults
-INITIAL_DEFAULTS = {
-    'p': [0.0, 0.0, 0.0], 'v': [0.0, 0.0, 0.0], 'roll_deg': 0.0, 'pitch_deg': 0.0,
-    'yaw_deg': 0.0, 'omega': [0.0, 0.0, 0.0], 'beta_deg': [0.0, 0.0], 'beta_dot': [0.0, 0.0],
-}
-# plant-side paths today's runner supports, -> path in the plant's parameter tree
-PLANT_PATHS = dict({f'plant.vehicle.{f}': f'vehicle.{f}'
-                    for f in VehicleParams.__dataclass_fields__},
-                   **{'plant.rotor_time_constant': 'sim.rotor_time_constant'})
 
 
 class SpecError(ValueError):
@@ -250,39 +239,6 @@ def _leaf_paths(tree, prefix):
     return out
 
 
-def read_raw_parameter_file(path):
-    """The merged ``ros__parameters`` tree of a parameter file, degrees NOT converted."""
-    import yaml
-    try:
-        with open(path, 'r', encoding='utf-8') as stream:
-            doc = yaml.safe_load(stream)
-    except (OSError, yaml.YAMLError) as exc:
-        raise ParamsError(f'{path}: cannot read: {exc}') from exc
-    merged = {}
-    for body in (doc or {}).values():
-        _merge(merged, (body or {}).get('ros__parameters') or {})
-    return merged
-
-
-def _merge(dst, src):
-    for key, value in src.items():
-        if isinstance(value, dict) and isinstance(dst.get(key), dict):
-            _merge(dst[key], value)
-        else:
-            dst[key] = copy.deepcopy(value)
-    return dst
-
-
-def read_raw_scenario(name_or_path, directory=None):
-    """(path, raw mapping) of a scenario file, degrees not converted; validated by loading."""
-    import yaml
-    scn = scenario_mod.load_scenario(name_or_path, directory)   # today's checks and errors
-    scenario_mod.refgen.from_config(scn.get('reference', {}))
-    scenario_mod.initial_state(scn)
-    with open(scn['path'], 'r', encoding='utf-8') as stream:
-        return scn['path'], yaml.safe_load(stream)
-
-
 def load_spec(name_or_path, directory=None):
     """Read and validate a spec; returns ``(path, spec dict, list of group dicts)``.
 
@@ -292,17 +248,11 @@ def load_spec(name_or_path, directory=None):
         On a missing file, malformed YAML, an unknown key (with the nearest valid one) or a
         value out of range; the message names the file and the key.
     """
-    import yaml
-    path = name_or_path
-    if not os.path.isfile(path):
-        path = os.path.join(directory or campaigns_dir(), f'{name_or_path}.yaml')
-    if not os.path.isfile(path):
-        raise SpecError(f'campaign spec {name_or_path!r} not found (looked for {path})')
     try:
-        with open(path, 'r', encoding='utf-8') as stream:
-            doc = yaml.safe_load(stream)
-    except yaml.YAMLError as exc:
-        raise SpecError(f'{path}: malformed YAML: {" ".join(str(exc).split())}') from exc
+        path = find_yaml(name_or_path, directory or campaigns_dir(), 'campaign spec')
+        doc = read_yaml(path)
+    except ConfigError as exc:
+        raise SpecError(str(exc)) from exc
     _check_keys(path, doc, TOP_KEYS, '')
     spec = {'campaign': doc.get('campaign', os.path.splitext(os.path.basename(path))[0]),
             'description': doc.get('description', ''),
@@ -398,32 +348,25 @@ def _group(path, top, gdoc, where):
 
 
 # ---------------------------------------------------------------------------- the adapter
-def valid_paths(raw_scenario, raw_config):
+def valid_paths(scn, mapping):
     """Dotted paths a campaign may set -> their default value (before any draw).
 
-    ``params.<section>.<key>``: every leaf of the parameter file (keys as written, ``_deg``
-    kept); ``plant.*``: :data:`PLANT_PATHS` (default: the controller model's value);
-    ``duration``, ``initial.*`` (:data:`INITIAL_DEFAULTS`) and every leaf under ``reference``
-    of the scenario file.
+    From the resolved :class:`paduav_sim.scenario.Scenario` ``scn`` of ``mapping`` (the
+    scenario as written), keys as written (``_deg`` in degrees): ``params.<section>.<key>``,
+    every key of the controller's model (the parameter tree with the scenario's ``params:``);
+    ``plant.<key>``, every key of the plant's truth (:data:`PLANT_SCHEMA`: ``plant.vehicle.*``,
+    ``plant.rotor_time_constant``, ``plant.clip_torque``, ``plant.hinge.*``; default: the
+    scenario's ``plant:`` over that model); ``initial.*`` (the schema's keys with their
+    defaults), ``duration`` and every leaf under ``reference`` of the mapping.
     """
-    out = {'duration': raw_scenario.get('duration', 20.0)}
-    out.update({f'initial.{k}': (raw_scenario.get('initial') or {}).get(k, v)
-                for k, v in INITIAL_DEFAULTS.items()})
-    out.update(_leaf_paths(raw_scenario.get('reference') or {}, 'reference.'))
-    model = _merge(copy.deepcopy(raw_config), raw_scenario.get('params') or {})
-    out.update(_leaf_paths(model, 'params.'))
-    for path, target in PLANT_PATHS.items():
-        out[path] = _get(model, target)
+    out = {'duration': scn.duration}
+    for prefix, tree, schema in (
+            ('initial.', scn.spec['initial'], INITIAL),
+            ('params.', scn.params.raw, PARAMS_SCHEMA),
+            ('plant.', plant_tree(scn.params, scn.spec.get('plant')), PLANT_SCHEMA)):
+        out.update({prefix + name: value for name, _, value in flatten(tree, schema)})
+    out.update(_leaf_paths(mapping.get('reference') or {}, 'reference.'))
     return out
-
-
-def _get(tree, dotted):
-    node = tree
-    for part in dotted.split('.'):
-        if not isinstance(node, dict) or part not in node:
-            return None
-        node = node[part]
-    return node
 
 
 def _set(tree, dotted, value):
@@ -435,66 +378,34 @@ def _set(tree, dotted, value):
 
 
 def apply_values(raw_scenario, values):
-    """The scenario mapping with each ``{dotted path: value}`` set (a new dict).
+    """The scenario mapping with each ``{dotted path: value}`` set (a new plain dict).
 
-    This is the agreed contract with the scenario format: ``params.*`` go into the scenario's
-    ``params:`` block (a partial parameter tree over config/paduav.yaml, the controller's model
-    and the plant default), ``plant.*`` into ``plant:`` (the plant's truth over the model),
-    the rest at their place in the scenario mapping (``initial.roll_deg``, ``duration``). It
-    happens before validation: keys keep their ``_deg`` suffix.
+    This is the contract with the scenario format (``docs/scenarios.md``): ``params.*`` go
+    into the scenario's ``params:`` block (a partial parameter tree over the campaign's
+    parameters: the controller's model, and the delays, noise and disturbance of the world),
+    ``plant.*`` into ``plant:`` (the plant's truth over that model), the rest at their place
+    in the scenario mapping (``initial.roll_deg``, ``duration``). It happens before
+    validation: keys keep their ``_deg`` suffix.
     """
-    scn = copy.deepcopy(raw_scenario)
+    scn = copy.deepcopy(dict(raw_scenario))
     for path, value in values.items():
         _set(scn, path, copy.deepcopy(value))
     return scn
 
 
-def materialize(raw_scenario, raw_config):
-    """Today's runner inputs from a mapping of :func:`apply_values`: ``(scn, params, plant)``.
+def resolve_run(run):
+    """The validated :class:`paduav_sim.scenario.Scenario` of a run (what a worker flies).
 
-    Assumptions (the only place that knows them; at the merge with the new scenario API this
-    becomes its validate-and-load call):
+    ``run['scenario']`` (the mapping with the drawn values) resolved over ``run['params']``
+    (the campaign's validated parameter tree); messages name ``run['source']``.
 
-    - the controller's model is ``raw_config`` with the scenario's ``params:`` merged over it
-      (degrees converted, then :func:`paduav_control.core.params.params_from_tree`);
-    - the plant is that model with ``plant:`` merged over it, ``plant.vehicle.*`` onto
-      ``vehicle.*`` and ``plant.rotor_time_constant`` onto ``sim.rotor_time_constant``; any
-      other ``plant.*`` key is refused (not supported by today's runner);
-    - the plant's ``PaduavParams`` goes to ``scenario.run(..., plant=...)``, which builds the
-      ``SimWorld`` (dynamics, delays, noise, disturbance, rotor lag) from it and the controller
-      from ``params``; delays, noise and disturbance therefore follow ``params.*`` (they live
-      in the same tree today) and ``plant.*`` changes only the plant;
-    - the scenario itself is the mapping without ``params``/``plant``, degrees converted as
-      :func:`paduav_sim.scenario.load_scenario` does.
+    Raises
+    ------
+    ConfigError
+        One line naming the scenario file and the key a drawn value breaks.
     """
-    model_raw = _merge(copy.deepcopy(raw_config), raw_scenario.get('params') or {})
-    plant_raw = copy.deepcopy(model_raw)
-    for key, value in _leaf_paths(raw_scenario.get('plant') or {}, 'plant.').items():
-        if key not in PLANT_PATHS:
-            raise ValueError(f'{key}: not supported by the scenario runner yet (supported: '
-                             f'{", ".join(sorted(PLANT_PATHS))})')
-        _set(plant_raw, PLANT_PATHS[key], copy.deepcopy(value))
-    scn = {k: v for k, v in raw_scenario.items() if k not in ('params', 'plant')}
-    scn = convert_degrees(scn)
-    params = params_from_tree(convert_degrees(model_raw))
-    plant = params_from_tree(convert_degrees(plant_raw))
-    return scn, params, plant
-
-
-def check_run(run):
-    """Build a run's inputs as a worker would (raises ValueError/TypeError if they are bad)."""
-    from .world import SimWorld
-    scn, params, plant = materialize(run['scenario'], run['config'])
-    scenario_mod.refgen.from_config(scn.get('reference', {}))
-    scenario_mod.initial_state(scn)
-    _number('', 'duration', scn.get('duration', 20.0), low=0.0, low_open=True)
-    world = SimWorld(plant, seed=run['seed'])
-    world.make_delays()
-    for section in (world.noise, world.delays):
-        for key, value in section.items():
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
-                raise ValueError(f'{key}: must be finite and >= 0, got {value!r}')
-    return scn, params, plant
+    return scenario_mod.resolve(run['scenario'], source=run['source'],
+                                params=params_from_tree(run['params']))
 
 
 # ---------------------------------------------------------------------------- runs
@@ -532,58 +443,68 @@ def expand_runs(spec_path, groups, config_path=None, scenario_dir=None, runs_lim
     """Every run of the spec, in table order: dicts with the drawn values and the inputs.
 
     Each run: ``group``, ``index``, ``seed`` (simulation), ``controller``, ``values``
-    (path -> float or list), ``scenario`` (raw mapping with the values set), ``config``
-    (raw parameter tree), ``metrics`` (settings), ``key`` (SHA-256 of all of it and the code).
-    Raises SpecError for a path that does not exist or a drawn value the runner refuses.
+    (path -> float or list), ``scenario`` (the mapping as written with the values set),
+    ``source`` (its file), ``params`` (the parameter tree: ``config/paduav.yaml`` with the
+    partial ``config_path`` merged, validated), ``metrics`` (settings), ``key`` (SHA-256 of all
+    of it and the code). Every run is resolved here as a worker will resolve it.
+
+    Raises
+    ------
+    SpecError
+        For a scenario or parameter file that does not load, a path that does not exist, or
+        a drawn value the scenario schema refuses (naming the run and its values).
     """
-    config_path = config_path or default_config_path()
-    raw_config = read_raw_parameter_file(config_path)
+    try:
+        tree = load_tree(config_path)
+        params = params_from_tree(tree)
+    except ConfigError as exc:
+        raise SpecError(f'{spec_path}: --config: {exc}') from exc
     code = code_fingerprint()
     out = []
     for g in groups:
         where = f'{spec_path}: groups ({g["name"]})'
         try:
-            _, raw_scn = read_raw_scenario(g['scenario'], scenario_dir)
-        except (OSError, KeyError, TypeError, ValueError) as exc:
+            doc = scenario_mod.load_scenario(g['scenario'], scenario_dir)
+            if g['duration'] is not None:
+                doc['duration'] = g['duration']
+            base = scenario_mod.resolve(doc, params=params)
+        except ConfigError as exc:
             raise SpecError(f'{where}.scenario: {exc}') from exc
-        if g['duration'] is not None:
-            raw_scn['duration'] = g['duration']
-        defaults = valid_paths(raw_scn, raw_config)
+        defaults = valid_paths(base, doc)
         for p in g['parameters']:
             if p not in defaults or defaults[p] is None:
                 raise _unknown(spec_path, f'groups ({g["name"]}).parameters.', p,
                                sorted(k for k, v in defaults.items() if v is not None))
-        if float(raw_scn.get('duration', 20.0)) < g['metrics']['final_window']:
+        if base.duration < g['metrics']['final_window']:
             raise SpecError(f'{where}.metrics.final_window: longer than the duration '
-                            f'{raw_scn.get("duration", 20.0)} s')
+                            f'{base.duration:g} s')
         # plant paths last: their default (scale) is the controller's model of this run
         order = sorted(g['parameters'], key=lambda p: p.startswith('plant.'))
         n = g['runs'] if runs_limit is None else min(g['runs'], runs_limit)
         for i in range(n):
-            values = {}
-            for p in order:
-                rng = np.random.default_rng(np.random.SeedSequence(
-                    [g['seed'], i, zlib.crc32(p.encode())]))
-                if p.startswith('plant.'):
-                    base = valid_paths(apply_values(raw_scn, values), raw_config)[p]
-                else:
-                    base = defaults[p]
-                try:
-                    values[p] = draw(g['parameters'][p], base, rng)
-                except ValueError as exc:
-                    raise SpecError(f'{where}.parameters.{p}: {exc}') from exc
+            values, run_defaults = {}, defaults
             run = {'group': g['name'], 'index': i, 'seed': g['seed'] + i,
                    'scenario_name': g['scenario'], 'controller': g['controller'],
-                   'values': {p: values[p] for p in g['parameters']},
-                   'scenario': apply_values(raw_scn, values), 'config': raw_config,
-                   'metrics': g['metrics']}
+                   'source': doc.path, 'params': tree, 'metrics': g['metrics']}
             try:
-                check_run(run)
-            except (KeyError, TypeError, ValueError) as exc:
-                raise SpecError(f'{where}, run {i}: the drawn values {run["values"]} are '
+                for p in order:
+                    if p.startswith('plant.') and run_defaults is defaults and values:
+                        run_defaults = valid_paths(resolve_run(
+                            dict(run, scenario=apply_values(doc, values))), doc)
+                    rng = np.random.default_rng(np.random.SeedSequence(
+                        [g['seed'], i, zlib.crc32(p.encode())]))
+                    try:
+                        values[p] = draw(g['parameters'][p], run_defaults[p], rng)
+                    except ValueError as exc:
+                        raise SpecError(f'{where}.parameters.{p}: {exc}') from exc
+                run['values'] = {p: values[p] for p in g['parameters']}
+                run['scenario'] = apply_values(doc, values)
+                resolve_run(run)
+            except ConfigError as exc:
+                raise SpecError(f'{where}, run {i}: the drawn values {values} are '
                                 f'refused: {exc}') from exc
             run['key'] = hashlib.sha256(_canonical(
-                [run['scenario'], raw_config, run['controller'], run['seed'], run['metrics'],
+                [run['scenario'], tree, run['controller'], run['seed'], run['metrics'],
                  code]).encode()).hexdigest()
             out.append(run)
     return out
@@ -652,12 +573,11 @@ def execute(run):
     every input (no file is read), so a worker on another machine needs only the packages.
     """
     try:
-        scn, params, plant = materialize(run['scenario'], run['config'])
-        summary, table = scenario_mod.run(scn, run['controller'], params, seed=run['seed'],
-                                          plant=plant)
-        dt = 1.0 / float(plant.raw.get('sim', {}).get('control_rate_hz', 200.0))
+        scn = resolve_run(run)
+        summary, table = scenario_mod.run(scn, run['controller'], seed=run['seed'])
+        dt = 1.0 / float(scn.params.raw['sim']['control_rate_hz'])
         metrics = metrics_from_run(summary, table, run['metrics'],
-                                   float(plant.vehicle.torque_max[1]), dt)
+                                   float(scn.plant.vehicle.torque_max[1]), dt)
         return {'key': run['key'], 'metrics': metrics, 'error': ''}
     except Exception as exc:  # noqa: BLE001 - recorded in the row, retried on resume
         return {'key': run['key'], 'metrics': {}, 'error': f'{type(exc).__name__}: {exc}'}
@@ -1034,7 +954,8 @@ def main(argv=None):
     parser.add_argument('--runs', type=int, default=None,
                         help='at most this many runs per group (the first ones)')
     parser.add_argument('--groups', default=None, help='comma-separated group names to run')
-    parser.add_argument('--config', default=None, help='paduav.yaml (default: located)')
+    parser.add_argument('--config', default=None, help='a partial parameter file merged over '
+                        'config/paduav.yaml, as for the scenario runner')
     parser.add_argument('--scenario-dir', default=None)
     parser.add_argument('--fresh', action='store_true', help='discard the journal first')
     parser.add_argument('--no-plots', action='store_true')
@@ -1054,7 +975,7 @@ def main(argv=None):
                     raise _unknown(spec_path, '--groups ', name, known)
             groups = [g for g in groups if g['name'] in wanted]
         runs = expand_runs(spec_path, groups, args.config, args.scenario_dir, args.runs)
-    except (SpecError, ParamsError, OSError) as exc:
+    except (SpecError, ConfigError, OSError) as exc:
         print(f'campaign: error: {exc}', file=sys.stderr)
         return 2
     out_dir = args.out or os.path.join('out', 'campaigns', spec['campaign'])

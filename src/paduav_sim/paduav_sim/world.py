@@ -64,18 +64,24 @@ class PlantModel:
     hinge: dict = None
 
 
-def plant_model(params, plant=None):
-    """:class:`PlantModel`: the controller's model with a scenario's ``plant:`` merged over it.
+def plant_tree(params, plant=None):
+    """The plant's tree (:data:`~paduav_control.core.schema.PLANT_SCHEMA`, radians).
 
-    ``plant``: a validated partial tree (``vehicle``, ``rotor_time_constant``, ``clip_torque``,
-    ``hinge``); ``params``: the controller's :class:`PaduavParams`.
+    The controller's model (:class:`PaduavParams` ``params``) with a scenario's validated
+    partial ``plant:`` tree (``vehicle``, ``rotor_time_constant``, ``clip_torque``,
+    ``hinge``) merged over it.
     """
     raw = params.raw
     base = {'vehicle': {f: (v.tolist() if isinstance(v, np.ndarray) else v)
                         for f, v in vars(params.vehicle).items()},
             'rotor_time_constant': raw['sim']['rotor_time_constant'],
             'clip_torque': raw['sim']['clip_torque'], 'hinge': raw['hinge']}
-    tree = merge(base, plant or {})
+    return merge(base, plant or {})
+
+
+def plant_model(params, plant=None):
+    """:class:`PlantModel` of :func:`plant_tree`: the model with ``plant:`` merged over it."""
+    tree = plant_tree(params, plant)
     vehicle = VehicleParams(**{k: (np.array(v, dtype=float) if isinstance(v, list) else v)
                                for k, v in tree['vehicle'].items()})
     return PlantModel(vehicle, float(tree['rotor_time_constant']), bool(tree['clip_torque']),

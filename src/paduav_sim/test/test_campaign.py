@@ -5,6 +5,7 @@ on short hover runs (0.5-1.5 s) so that a handful of runs takes seconds. Interva
 against published values (Newcombe 1998, Table II) and the closed forms at k = 0.
 """
 
+import copy
 import io
 import json
 import math
@@ -16,7 +17,10 @@ import pandas as pd
 import pytest
 
 from paduav_control.core import so3
-from paduav_sim import campaign
+from paduav_control.core.params import load_tree
+from paduav_control.core.schema import ConfigError
+from paduav_sim import campaign, scenario
+from paduav_sim.world import SimWorld
 
 HOVER_SPEC = """
 campaign: tiny
@@ -100,7 +104,13 @@ BAD_SPECS = [
      ['exactly one of']),
     ('groups: [{name: a, scenario: hover, runs: 1,\n'
      '  parameters: {params.delays.position: {uniform: [-0.2, -0.1]}}}]',
-     ['run 0', 'refused', 'delay must be >= 0']),
+     ['run 0', 'refused', 'hover.yaml: params.delays.position: must be >= 0']),
+    ('groups: [{name: a, scenario: hover, runs: 1,\n'
+     '  parameters: {plant.vehicle.mass_body: {uniform: [-2.0, -1.0]}}}]',
+     ['run 0', 'refused', 'hover.yaml: plant.vehicle.mass_body: must be > 0']),
+    ('groups: [{name: a, scenario: hover, runs: 1,\n'
+     '  parameters: {plant.hinge.friction: 0.1}}]',
+     ['plant.hinge.friction', "did you mean 'plant.hinge.friction_"]),
     ('groups: [{name: a, scenario: hover, runs: 1,\n'
      '  parameters: {plant.vehicle.inertia_body: {uniform: [[1, 1], [2, 2]]}}}]',
      ['plant.vehicle.inertia_body', 'shape']),
@@ -136,11 +146,12 @@ def test_bad_spec_is_one_line_exit_2(tmp_path, capsys, text, expected):
     assert not os.path.exists(tmp_path / 'out' / 'runs.csv')
 
 
-def test_plant_path_not_supported_is_named():
-    raw = {'reference': {}, 'plant': {'hinge_friction': 0.1}}
-    with pytest.raises(ValueError, match='plant.hinge_friction: not supported'):
-        campaign.materialize(raw, campaign.read_raw_parameter_file(
-            campaign.default_config_path()))
+def test_plant_keys_are_the_scenario_schemas():
+    """A plant.* path is a key of the scenario's plant: block, checked by its schema."""
+    mapping = campaign.apply_values(scenario.load_scenario('hover'),
+                                    {'plant.hinge_friction': 0.1})
+    with pytest.raises(ConfigError, match=r'hover.yaml: plant.hinge_friction: unknown key'):
+        scenario.resolve(mapping, source=scenario.find_scenario('hover'))
 
 
 def test_bad_command_line(tmp_path, capsys):
@@ -153,22 +164,32 @@ def test_bad_command_line(tmp_path, capsys):
 
 # ---------------------------------------------------------------------------- adapter
 def test_params_set_model_and_plant_plant_sets_plant_only():
-    cfg = campaign.read_raw_parameter_file(campaign.default_config_path())
-    raw = {'duration': 1.0, 'initial': {'p': [0, 0, 1]}, 'reference': {}}
-    mapping = campaign.apply_values(raw, {
+    doc = scenario.load_scenario('hover')
+    before = copy.deepcopy(dict(doc))
+    mapping = campaign.apply_values(doc, {
         'params.delays.position': 0.04, 'params.noise.attitude_deg': 0.5,
         'plant.vehicle.mass_body': 2.0, 'plant.rotor_time_constant': 0.03,
-        'initial.roll_deg': 30.0})
-    assert raw == {'duration': 1.0, 'initial': {'p': [0, 0, 1]}, 'reference': {}}  # a copy
-    scn, model, plant = campaign.materialize(mapping, cfg)
+        'initial.roll_deg': 30.0, 'duration': 0.05})
+    assert dict(doc) == before                                        # a copy
+    run = {'scenario': mapping, 'source': doc.path, 'params': load_tree(), 'seed': 0}
+    scn = campaign.resolve_run(run)
+    model, plant = scn.params, scn.plant
     assert model.vehicle.mass_body == 1.251 and plant.vehicle.mass_body == 2.0
-    assert model.raw['sim']['rotor_time_constant'] == 0.0
-    assert plant.raw['sim']['rotor_time_constant'] == 0.03
-    for tree in (model.raw, plant.raw):
-        assert tree['delays']['position'] == 0.04
-        assert tree['noise']['attitude'] == pytest.approx(math.radians(0.5))
-    assert scn['initial']['roll'] == pytest.approx(math.radians(30.0))
-    assert 'params' not in scn and 'plant' not in scn
+    assert model.raw['sim']['rotor_time_constant'] == 0.0 and plant.rotor_time_constant == 0.03
+    # params.* reach the world the controller flies in: its delays and noise
+    world = SimWorld(model, plant=plant)
+    assert world.delays['position'] == 0.04 and world.make_delays().lines['position'].delay \
+        == 0.04
+    assert world.noise['attitude'] == pytest.approx(math.radians(0.5))
+    assert world.sim_cfg['rotor_time_constant'] == 0.03
+    roll = so3.matrix_to_euler_zyx(so3.quat_to_matrix(scn.initial.q))[0]
+    assert roll == pytest.approx(math.radians(30.0))
+    assert scn.duration == 0.05
+    # the flown run: the plant carries the drawn mass, the controller's model does not
+    summary, _ = scenario.run(scn, 'singularity_free', seed=0)
+    m_sub = model.vehicle.mass_subplane
+    assert summary['plant_mass_total'] == pytest.approx(2.0 + 2 * m_sub)
+    assert summary['model_mass_total'] == pytest.approx(1.251 + 2 * m_sub)
 
 
 def test_scale_of_a_plant_path_is_relative_to_this_runs_model(tmp_path):

@@ -39,9 +39,16 @@ def scenario_dir():
 
 def find_scenario(name_or_path, directory=None):
     """Path of a scenario: an existing file, or ``<directory>/<name>.yaml``."""
+    return find_yaml(name_or_path, directory or scenario_dir(), 'scenario')
+
+
+def find_yaml(name_or_path, directory, kind):
+    """Path of a named YAML file: an existing file, or ``<directory>/<name>.yaml``.
+
+    Raises ConfigError naming the ``kind`` of file and the nearest name in ``directory``.
+    """
     if os.path.isfile(name_or_path):
         return name_or_path
-    directory = directory or scenario_dir()
     path = os.path.join(directory, f'{name_or_path}.yaml')
     if os.path.isfile(path):
         return path
@@ -51,7 +58,7 @@ def find_scenario(name_or_path, directory=None):
     except OSError:
         names = []
     near = nearest(name_or_path, names)
-    raise ConfigError(f'scenario {name_or_path!r} not found (no such file, nor {path})'
+    raise ConfigError(f'{kind} {name_or_path!r} not found (no such file, nor {path})'
                       + (f'; did you mean {near!r}?' if near else
                          (f'; available: {", ".join(names)}' if names else '')))
 
