@@ -212,6 +212,24 @@ def test_scale_of_a_plant_path_is_relative_to_this_runs_model(tmp_path):
         assert np.all((f >= 0.8) & (f <= 1.2)) and len(set(f.round(12))) == 3  # per axis
 
 
+def test_config_layer_reaches_the_model_and_the_run_key(tmp_path, capsys):
+    """A partial --config is merged over config/paduav.yaml, resolved, and part of the key."""
+    spec = _spec(tmp_path, HOVER_SPEC)
+    cfg = tmp_path / 'cfg.yaml'
+    cfg.write_text('/**:\n  ros__parameters:\n    gains: {k_p: 1.5}\n')
+    path, _, groups = campaign.load_spec(spec)
+    plain, tuned = campaign.expand_runs(path, groups), campaign.expand_runs(path, groups,
+                                                                            str(cfg))
+    for a, b in zip(plain, tuned):
+        assert a['values'] == b['values'] and a['key'] != b['key']
+    assert campaign.resolve_run(tuned[0]).params.gains.k_p == 1.5
+    assert campaign.resolve_run(plain[0]).params.gains.k_p != 1.5
+    cfg.write_text('/**:\n  ros__parameters:\n    gains: {k_pp: 1.5}\n')
+    code, _, err = _main([spec, '--config', str(cfg), '--no-progress'], capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1 and 'Traceback' not in err
+    assert str(cfg) in err and 'gains.k_pp' in err
+
+
 # ---------------------------------------------------------------------------- distributions
 def _draws(spec, default, n=20000):
     dist = campaign.parse_distribution('x.yaml', 'p', spec)
