@@ -20,7 +20,6 @@ subscriber (RViz, Foxglove's bridge, the recorder), so a run nobody watches pays
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from paduav_control.core import reference as refgen
 from paduav_control.nodes.topics import data_qos, run_status_qos, TOPICS
 
 from . import visualization as vis
@@ -35,7 +34,7 @@ class PlantVisualization:
         """Create the publishers and publish the URDF (latched); call once in ``__init__``."""
         rate = float(self.p('nodes.plant.visualization_rate'))
         self._vis_every = max(1, round(1.0 / (rate * self.dt))) if rate > 0.0 else 0
-        self._vis_reference = refgen.from_config(self.scn.get('reference', {}))
+        self._vis_reference = self.scn.reference   # the validated FlatTrajectory
         self._arm = float(self.params.vehicle.arm_length)
         self._pub_markers = self.create_publisher(MarkerArray, TOPICS['visualization'],
                                                   data_qos(10))

@@ -150,6 +150,7 @@ def configure(opts, ros_args):
     base = parameter_layers(opts.config, [o for o in overrides if o[0] == 'file'])
     values = [parse_override(text, '--ros-args -p') for kind, text in overrides
               if kind == 'param']
+    values, opts.plant_run_params = _plant_run_overrides(values)
     mapping = load_scenario(opts.scenario)
     spec, model, _ = build(mapping, params=params_from_tree(base), overrides=values)
     tree = model.raw
@@ -182,6 +183,34 @@ def configure(opts, ros_args):
                          f'--controller {opts.controller}')
     opts.scenario_path = write_run_scenario(mapping, spec['name'], opts.out)
     return opts
+
+
+def _plant_run_overrides(values):
+    """Split ``-p`` overrides into parameter-file keys and the plant's own run parameters.
+
+    A ``nodes.plant.*`` name that is not a key of ``config/paduav.yaml`` but a run parameter the
+    plant node declares (``paduav_sim.plant_params.PLANT_SPECS``, e.g. the SITL fault
+    injection) is checked against its declaration and passed to the plant alone; every other
+    name stays in the validated tree (an unknown one is refused there, naming the nearest key).
+    Returns ``(file overrides, [(name, value)] for the plant)``.
+    """
+    from paduav_control.core.schema import lookup, PARAMS_SCHEMA
+    keep, run = [], []
+    for name, value in values:
+        if name.startswith('nodes.plant.'):
+            try:
+                lookup(PARAMS_SCHEMA, name)
+            except ConfigError:
+                from paduav_sim.plant_params import PLANT_SPECS
+                spec = {s.name: s for s in PLANT_SPECS}.get(name)
+                if spec is not None:
+                    err = spec.check(value)
+                    if err:
+                        raise cli.UserError(f'--ros-args -p {name}: {err}')
+                    run.append((name, value))
+                    continue
+        keep.append((name, value))
+    return keep, run
 
 
 def write_run_scenario(mapping, name, out_dir):
@@ -231,6 +260,9 @@ def plant_ros_args(opts):
         args += ['-p', f'nodes.plant.out_dir:={os.path.abspath(opts.out)}']
     if opts.record:
         args += ['-p', 'nodes.plant.extra_subscribers:=1']  # the recorder misses nothing
+    for name, value in getattr(opts, 'plant_run_params', ()):   # -p run parameters
+        text = str(value).lower() if isinstance(value, bool) else value
+        args += ['-p', f'{name}:={text}']
     return args
 
 
