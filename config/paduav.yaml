@@ -22,15 +22,22 @@
     gains:                        # source: paper Table 2
       k_p: 1.2                    # 1/s^2, position gain (scaled by m_L, eq. 55)
       k_v: 1.2                    # 1/s, velocity gain
-      k_xi: 2.0                   # 1/s^2, attitude gain (scaled by M_res, eq. 55)
-      k_omega: 5.0                # 1/s, angular-rate gain
-      k_p_beta: 2.0               # N m/rad, joint angle gain (eq. 64)
-      k_d_beta: 2.0               # N m s/rad, joint rate gain. Table 2 gives 5.0; sampled at
-                                  # 200 Hz on J_iyy = 0.021 kg m^2 that loop is stable without
-                                  # delay but unstable with the paper's 0.01 s joint delay
-                                  # (spectral radius 1.21; largest stable value 2.58, see
-                                  # test_core_joint_gains.py). Measured with 5.0: tau_y chatters
-                                  # at its limit 70% of the time and case 1 drifts 1.3 m.
+      k_xi: 6.25                  # 1/s^2, attitude gain (scaled by M_res, eq. 55). Table 2: 2.0
+                                  # (poles -0.44, -4.56 1/s: a 2.3 s time constant). 6.25 with
+                                  # k_omega 5 puts both poles at -2.5 1/s, below the joint loop's
+                                  # 3.75 rad/s; GM 8, PM 55 deg over the delay/lag envelope
+                                  # (docs/conventions.md "Attitude gains")
+      k_omega: 5.0                # 1/s, angular-rate gain (Table 2)
+      k_p_beta: 0.2953125         # N m/rad, joint angle gain (eq. 64). Table 2: 2.0. Designed on
+                                  # the sampled joint loop with delay and rotor lag
+                                  # (core.joint_design, docs/conventions.md "Joint loop
+                                  # design"): J_iyy w_n^2 at w_n = 3.75 rad/s
+      k_d_beta: 0.1575            # N m s/rad, joint rate gain: 2 J_iyy w_n (damping 1). Table 2
+                                  # gives 5.0 (unstable with the 0.01 s joint delay), this file
+                                  # had 2.0 (unstable at 0.02 s or with a 30 ms rotor lag:
+                                  # tau_y limit-cycles at +-2 N m). Worst case over joint
+                                  # delays 0-0.02 s and rotor lag 0-0.05 s: GM 5.7 (15 dB),
+                                  # PM 46 deg, delay margin 0.11 s
       hysteresis_delta: 0.1       # rad, delta of the hybrid jump set (eq. 27-28)
       # control-core additions (not in Table 2; docs/conventions.md, "Control core")
       force_eps: 0.1              # N, allocation: projection / zero-force blend threshold
@@ -48,6 +55,18 @@
       friction_viscous: 0.0       # N m s/rad, viscous hinge friction (0: frictionless, paper)
       friction_coulomb: 0.0       # N m, Coulomb hinge friction (0: frictionless, paper)
       friction_smoothing: 0.05    # rad/s, the Coulomb term is tanh(beta_dot / this) smoothed
+    control:                      # extensions beyond the paper (core.options; docs/conventions.md
+                                  # "Beyond the paper"); config/profiles/paper.yaml turns them off
+      integral_gain: 0.4          # 1/s^3, k_i of the position integral, 0 .. k_v k_p / 1.3 (Routh
+                                  # bound with a 30 % heavier plant); 0: the paper's eq. 55
+      integral_force_max: 15.0    # N, > 0, bound of the integral force per world axis (0.4 m_L g)
+      integral_error_clip: 0.5    # m, > 0, clip of the integrated position error per axis
+      integral_hold_error_deg: 30.0  # deg, (0, 180]: integration frozen above this attitude error
+      force_management: true      # project the force onto the measured body x-z plane, taper it
+      force_taper_start_deg: 45.0  # deg, [0, end): full force up to this attitude error
+      force_taper_end_deg: 120.0  # deg, (start, 180]: force_taper_min from this error on
+      force_taper_min: 0.3        # -, [0, 1], force scale at large attitude errors
+      thrust_projection: true     # thrust times max(0, cos(beta - beta_d)) per subplane
     sim:                          # plant simulator (paduav_sim), issue 4
       physics_rate_hz: 1000.0     # Hz, fixed-step RKMK4 rate of the multibody dynamics
       control_rate_hz: 200.0      # Hz, controller rate (headless runner and plant node)

@@ -28,6 +28,7 @@ import pytest
 from paduav_control.core.params import load_params
 from paduav_sim import scenario
 
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..', '..'))
 REQUIRED = ('t, px, py, pz, px_d, py_d, pz_d, qx, qy, qz, qw, qx_d, qy_d, qz_d, qw_d, beta1, '
             'beta2, beta1_d, beta2_d, T1, T2, tau1_x, tau1_y, tau1_z, tau2_x, tau2_y, '
             'tau2_z').split(', ')
@@ -95,10 +96,18 @@ def test_case1_singularity_free_paper_conditions(params):
     assert T.min() >= 0.0 and T.max() <= 40.0
 
 
-def test_case1_baseline_fails_near_vertical(params):
+@pytest.mark.parametrize('profile', ['shipped', 'paper'])
+def test_case1_baseline_fails_near_vertical(params, profile):
+    # the paper's controller diverges or loses the attitude; with the shipped force management
+    # (the force projected onto the measured body plane) it no longer diverges but still ends
+    # far outside issue 14's 0.1 m target
+    if profile == 'paper':
+        params = load_params(os.path.join(ROOT, 'config', 'profiles', 'paper.yaml'))
     s, tab = _run(params, 'case1', controller='baseline')
     late = tab['t'] > 9.0
-    lost = s['diverged'] or np.max(tab['x_axis_err'][late]) > math.radians(20.0)
+    last = tab['t'] >= tab['t'][-1] - 2.0
+    lost = (s['diverged'] or np.max(tab['x_axis_err'][late]) > math.radians(20.0)
+            or np.max(tab['pos_err'][last]) > 0.1)
     assert lost
     if s['diverged']:
         # fails near pi/2: the reference pitch passes 80 deg at t = 8 s
@@ -172,7 +181,7 @@ def test_bad_configuration_is_one_clear_error(tmp_path, capsys):
         assert not out.exists()
 
 
-def test_case1_matches_the_reference_run(params):
+def test_case1_matches_the_reference_run():
     """The first 5.5 s of case 1 (noise, delays, disturbance, seed 0) equal a committed run.
 
     ``reference_case1.json`` holds every 100th row of ``trajectory.csv`` from the tree before
@@ -181,6 +190,7 @@ def test_case1_matches_the_reference_run(params):
     rewrite is bit for bit except one last-bit rounding of Rodrigues' formula in the
     allocation; a libm differing in the last bit stays far inside the tolerance as well).
     """
+    params = load_params(os.path.join(ROOT, 'config', 'profiles', 'paper.yaml'))  # paper
     path = os.path.join(os.path.dirname(__file__), 'reference_case1.json')
     with open(path, encoding='utf-8') as stream:
         ref = json.load(stream)

@@ -27,7 +27,10 @@ from .allocation import AllocationMemory, BaselineAllocator, FlatnessAllocator
 from .attitude import AttitudeMemory, HybridAttitudeController, residual_inertia
 from .errors import all_finite, finite_float, floats, InvalidInput, NumericalError
 from .filters import clip_abs
+from .force_management import attitude_error_angle, manage_force, project_thrust
+from .integral import IntegralMemory, PositionIntegral
 from .joint import JointTracker
+from .options import ControlOptions
 from .position import PositionController
 from .so3 import _mat_to_quat, _mm, _mtv, _quat_to_mat, _ry
 from .thrust_allocation import ThrustAllocation, ThrustAllocator
@@ -189,13 +192,21 @@ class PaduavController:
     allocation : 'singularity_free' (FlatnessAllocator, default) or 'baseline'
         (BaselineAllocator, the conventional ZYX allocation singular at pitch pi/2)
     thrust_method : 'min_dbeta' (default) or 'equal_split'
+    options : ControlOptions, optional
+        The extensions beyond the paper (default: the ``control:`` section of
+        ``params.raw``; ``core.options.paper(options)`` is the paper's controller)
     """
 
-    def __init__(self, params, allocation='singularity_free', thrust_method='min_dbeta'):
+    def __init__(self, params, allocation='singularity_free', thrust_method='min_dbeta',
+                 options=None):
         v, g = params.vehicle, params.gains
+        self.options = options or ControlOptions.from_tree(params.raw)
         self.params = params
         self.mass = float(v.mass_total)
         self.position = PositionController(self.mass, g.k_p, g.k_v)
+        o = self.options
+        self.integral = PositionIntegral(self.mass, o.integral_gain, o.integral_force_max,
+                                         o.integral_error_clip)
         kw = dict(force_eps=g.force_eps, omega_filter_tau=g.omega_filter_tau,
                   omega_dot_filter_tau=g.omega_dot_filter_tau, omega_d_max=g.omega_d_max,
                   omega_dot_d_max=g.omega_dot_d_max, z3_rate_max=g.z3_rate_max)
@@ -223,6 +234,7 @@ class PaduavController:
         self.alloc_memory = AllocationMemory()
         self.att_memory = AttitudeMemory()
         self.thrust_memory = None       # seeded with the measured beta on the first update
+        self.integral_memory = IntegralMemory()
 
     def update(self, state, ref, dt):
         """Run one control step.
@@ -256,12 +268,28 @@ class PaduavController:
         if q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3] < 1e-12:
             raise InvalidInput('state.q has zero norm')
 
+        o = self.options
         F = self.position.force(p, v, p_d, v_d, a_d)                                # eq. 55
+        imem = self.integral_memory
+        if self.integral.enabled:                          # core.integral (beyond the paper)
+            Fi = self.integral.force(imem)
+            F = (F[0] + Fi[0], F[1] + Fi[1], F[2] + Fi[2])
         R0d, F0, amem = self.allocator.allocate(F, theta, psi, self.alloc_memory, dt)  # 31-35
-        tau, attmem = self.attitude.torque(_quat_to_mat(q), omega, R0d, amem.omega_d,
+        R = _quat_to_mat(q)
+        tau, attmem = self.attitude.torque(R, omega, R0d, amem.omega_d,
                                            amem.omega_dot_d, self.att_memory)        # eq. 55
+        if o.force_management:                     # core.force_management (beyond the paper)
+            F0_cmd, _, att_err = manage_force(F0, R, R0d, o.force_taper_start,
+                                              o.force_taper_end, o.force_taper_min)
+        else:
+            F0_cmd = F0
+            att_err = attitude_error_angle(R, R0d) if self.integral.enabled else 0.0
         tmem = self.thrust_memory or self.thrust.initial_memory(beta)
-        split, tmem = self.thrust.allocate(F0[0], F0[2], tau, tmem, dt)          # Algorithm 1
+        split, tmem = self.thrust.allocate(F0_cmd[0], F0_cmd[2], tau, tmem, dt)  # Algorithm 1
+        thrusts = split.thrust
+        if o.thrust_projection:
+            thrusts = tuple([project_thrust(split.thrust[i], beta[i], split.beta_d[i])
+                             for i in (0, 1)])
         torques = []
         torque_sat = False
         for i in (0, 1):
@@ -270,18 +298,23 @@ class PaduavController:
             tau_i, clipped = clip_abs((split.tau_x[i], tau_y, split.tau_z[i]), self.torque_max)
             torques.append(tau_i)
             torque_sat = torque_sat or clipped
-        if not all_finite(split.thrust + split.beta_d + split.beta_dot_d + torques[0]
+        if not all_finite(thrusts + split.beta_d + split.beta_dot_d + torques[0]
                           + torques[1] + R0d + amem.omega_d + amem.omega_dot_d + tau):
             raise NumericalError('non-finite control output (internal error)')
 
         stamp = float(state.t)
-        cmds = tuple([_Command(i + 1, split.thrust[i], torques[i], split.beta_d[i],
+        cmds = tuple([_Command(i + 1, thrusts[i], torques[i], split.beta_d[i],
                                split.beta_dot_d[i], split.saturated[i], R0d, amem.omega_d,
                                stamp) for i in (0, 1)])
         thrust_sat = split.saturated[0] or split.saturated[1]
+        if self.integral.enabled:     # anti-windup: frozen while the force is not produced
+            imem = self.integral.update(
+                imem, (p[0] - p_d[0], p[1] - p_d[1], p[2] - p_d[2]), dt,
+                hold=thrust_sat or att_err > o.integral_hold_error)
         out = _StepOutput(cmds, attmem.jumps, thrust_sat, torque_sat, stamp, R0d, amem, F0,
                           float(ref.t), F, self.mass * self.allocator.gravity, tau, attmem.xi,
                           split)
         # commit the memories only after a fully successful step
         self.alloc_memory, self.att_memory, self.thrust_memory = amem, attmem, tmem
+        self.integral_memory = imem
         return out

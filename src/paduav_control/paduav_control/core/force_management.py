@@ -24,6 +24,8 @@ Two projections, each the part of the demand the current configuration can make
 
 import math
 
+from .so3 import _mtv, _mv
+
 _PI = math.pi
 
 
@@ -60,19 +62,16 @@ def manage_force(F0, R, R0d, e_lo, e_hi, s_min):
     scale : float, s(e) [-]
     e : float, attitude error angle angle(R^T R_0,d) [rad], in [0, pi]
     """
-    fx, fy, fz = float(F0[0]), float(F0[1]), float(F0[2])
-    # world force w = R0d F0
-    w0 = R0d[0] * fx + R0d[1] * fy + R0d[2] * fz
-    w1 = R0d[3] * fx + R0d[4] * fy + R0d[5] * fz
-    w2 = R0d[6] * fx + R0d[7] * fy + R0d[8] * fz
-    # in the measured body frame: f = R^T w (the columns of R are the body axes)
-    bx = R[0] * w0 + R[3] * w1 + R[6] * w2
-    bz = R[2] * w0 + R[5] * w1 + R[8] * w2
-    # attitude error angle from trace(R^T R0d) = sum_ij R_ij R0d_ij
-    tr = sum(R[k] * R0d[k] for k in range(9))
-    e = math.acos(max(-1.0, min(1.0, 0.5 * (tr - 1.0))))
+    bx, _, bz = _mtv(R, _mv(R0d, F0))       # f = R^T (R_0,d F0), measured body frame
+    e = attitude_error_angle(R, R0d)
     s = taper(e, e_lo, e_hi, s_min)
     return (s * bx, 0.0, s * bz), s, e
+
+
+def attitude_error_angle(R, R0d):
+    """Geodesic angle of ``R^T R_0,d`` [rad] in [0, pi], from its trace (flat row-major)."""
+    tr = sum([a * b for a, b in zip(R, R0d)])       # trace(R^T R0d) = sum_ij R_ij R0d_ij
+    return math.acos(max(-1.0, min(1.0, 0.5 * (tr - 1.0))))
 
 
 def project_thrust(T, beta, beta_d):

@@ -388,6 +388,23 @@ HINGE = {
                                'reaches its value (tanh)'),
 }
 
+CONTROL = {   # extensions beyond the paper (core.options, docs/conventions.md "Beyond the paper")
+    'integral_gain': _nonneg('1/s^3', 'gain k_i of the position integral; 0: the paper\'s '
+                             'eq. 55', 10.0),
+    'integral_force_max': _pos('N', 'bound of the integral force per world axis', 1000.0),
+    'integral_error_clip': _pos('m', 'clip of the integrated position error per axis', 100.0),
+    'integral_hold_error': Key(FLOAT, 'rad', 'attitude error above which the integral is '
+                               'frozen', 0.0, math.pi, low_open=True, deg=True),
+    'force_management': Key(BOOL, '', 'project the desired force onto the measured body x-z '
+                            'plane and taper it with the attitude error'),
+    'force_taper_start': Key(FLOAT, 'rad', 'attitude error up to which the full force is '
+                             'commanded', 0.0, math.pi, deg=True),
+    'force_taper_end': Key(FLOAT, 'rad', 'attitude error from which force_taper_min applies',
+                           0.0, math.pi, low_open=True, deg=True),
+    'force_taper_min': Key(FLOAT, '', 'force scale at large attitude errors', 0.0, 1.0),
+    'thrust_projection': Key(BOOL, '', 'each thrust times max(0, cos(beta - beta_d))'),
+}
+
 SIM = {
     'physics_rate_hz': _pos('Hz', 'fixed-step RKMK4 rate of the multibody dynamics', 1e6),
     'control_rate_hz': _pos('Hz', 'controller rate (headless runner and plant node)', 1e5),
@@ -468,9 +485,9 @@ RECORDING = {
 
 #: The schema of ``config/paduav.yaml`` (the ``ros__parameters`` tree).
 PARAMS_SCHEMA = {
-    'vehicle': VEHICLE, 'gains': GAINS, 'hinge': HINGE, 'sim': SIM, 'delays': DELAYS,
-    'noise': NOISE, 'disturbance': DISTURBANCE, 'nodes': NODES, 'stack': STACK,
-    'recording': RECORDING,
+    'vehicle': VEHICLE, 'gains': GAINS, 'control': CONTROL, 'hinge': HINGE, 'sim': SIM,
+    'delays': DELAYS, 'noise': NOISE, 'disturbance': DISTURBANCE, 'nodes': NODES,
+    'stack': STACK, 'recording': RECORDING,
 }
 
 #: The plant's true vehicle in a scenario (``plant:``), merged over the controller's model.

@@ -1,0 +1,15 @@
+# The paper's controller (Sun et al. 2025, Table 2 and eqs. 31-35, 55, 64 as printed): a partial
+# parameter file merged over config/paduav.yaml (`--config config/profiles/paper.yaml`). It sets
+# the extensions beyond the paper off and the gains back to those of the paper reproduction
+# (k_d_beta 2.0: Table 2's 5.0 is unstable with the paper's own joint delay, see paduav.yaml).
+# docs/results/ (case 1 and case 2) are flown with this profile.
+/**:
+  ros__parameters:
+    gains:
+      k_xi: 2.0                   # 1/s^2, Table 2
+      k_p_beta: 2.0               # N m/rad, Table 2
+      k_d_beta: 2.0               # N m s/rad
+    control:
+      integral_gain: 0.0          # 1/s^3: no integral (eq. 55)
+      force_management: false
+      thrust_projection: false
