@@ -389,8 +389,8 @@ HINGE = {
 }
 
 CONTROL = {   # extensions beyond the paper (core.options, docs/conventions.md "Beyond the paper")
-    'integral_gain': _nonneg('1/s^3', 'gain k_i of the position integral; 0: the paper\'s '
-                             'eq. 55', 10.0),
+    'integral_gain': _nonneg('1/s^3', 'gain k_i of the position integral (0: the paper, '
+                             'eq. 55)', 10.0),
     'integral_force_max': _pos('N', 'bound of the integral force per world axis', 1000.0),
     'integral_error_clip': _pos('m', 'clip of the integrated position error per axis', 100.0),
     'integral_hold_error': Key(FLOAT, 'rad', 'attitude error above which the integral is '
