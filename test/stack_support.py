@@ -17,6 +17,11 @@ import pytest
 
 WS = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CONFIG = os.path.join(WS, 'config', 'paduav.yaml')
+# What the stack runs and the headless runner is compared with: the paper's controller
+# (config/profiles/paper.yaml over paduav.yaml). The nodes implement the paper's chain; the
+# extensions of the control: section (integral, force management) exist in the headless chain
+# (core.controller) only so far, so the shipped defaults would not agree row by row.
+FLOWN = os.path.join(WS, 'config', 'profiles', 'paper.yaml')
 
 # Columns compared between the node stack and the headless runner for the same seed.
 COMPARED = ('px', 'py', 'pz', 'qx', 'qy', 'qz', 'qw', 'beta1', 'beta2', 'T1', 'T2',
@@ -52,7 +57,7 @@ def private_env(**extra):
 
 def stack_command(*args):
     """``python -m paduav_control.nodes.stack ARGS``."""
-    return [sys.executable, '-m', 'paduav_control.nodes.stack', '--config', CONFIG,
+    return [sys.executable, '-m', 'paduav_control.nodes.stack', '--config', FLOWN,
             *[str(a) for a in args]]
 
 
@@ -135,7 +140,7 @@ def headless(scenario, duration, seed, out_dir=None, controller='singularity_fre
     """The headless runner in-process; returns (summary, table)."""
     from paduav_control.core.params import load_params
     from paduav_sim import scenario as runner
-    return runner.run(runner.load_scenario(scenario), controller, load_params(CONFIG),
+    return runner.run(runner.load_scenario(scenario), controller, load_params(FLOWN),
                       duration=duration, seed=seed, out_dir=out_dir, plots=False)
 
 
