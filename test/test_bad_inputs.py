@@ -313,8 +313,13 @@ def test_outputs_default_directory_stale_files_and_divergence_exit_3(tmp_path, c
     (out / 'position.png').write_bytes(b'old')
     (out / 'summary.json').write_text('{}')
     (out / 'notes.txt').write_text('mine')
-    code = headless.main(['--scenario', 'case1', '--controller', 'baseline', '--no-plots'])
-    assert code == 3                                   # the baseline diverges near 90 deg
+    # the paper's baseline diverges near 90 deg (with the shipped force management it ends
+    # 0.5-5 m off without crossing the 5 m divergence bound)
+    paper = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                         'config', 'profiles', 'paper.yaml')
+    code = headless.main(['--scenario', 'case1', '--controller', 'baseline', '--no-plots',
+                          '--config', paper])
+    assert code == 3
     text = capsys.readouterr().out
     assert f'wrote {out}' in text and '"diverged": true' in text
     assert not (out / 'position.png').exists()        # stale plot removed (--no-plots)
