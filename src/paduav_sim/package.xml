@@ -20,18 +20,19 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-pandas</exec_depend>
+  <exec_depend>python3-pymavlink</exec_depend>
   <exec_depend>python3-pyarrow-pip</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
 
   <test_depend>python3-distributed</test_depend>
   <test_depend>python3-hypothesis</test_depend>
-  <test_depend>python3-pymavlink</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-ruff-pip</test_depend>
   <test_depend>python3-yaml</test_depend>

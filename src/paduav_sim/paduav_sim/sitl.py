@@ -27,6 +27,7 @@ flown_setpoint``); otherwise its flight controller gets nothing new and falls ba
 rules (disarmed: motors off; no setpoint for COM_OF_LOSS_T: level at the estimated heading).
 """
 
+import os
 import time
 
 import numpy as np
@@ -255,19 +256,6 @@ class SitlAutopilots:
 
 
 # ------------------------------------------------------------------------ the stack's side
-def free_udp_ports(n=2, host='127.0.0.1'):
-    """``n`` UDP ports free on ``host`` now (bound to port 0 together, then released)."""
-    import socket
-    socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(n)]
-    try:
-        for s in socks:
-            s.bind((host, 0))
-        return [s.getsockname()[1] for s in socks]
-    finally:
-        for s in socks:
-            s.close()
-
-
 def _param_list(values):
     return '[' + ','.join(repr(float(v)) for v in values) + ']'
 
@@ -304,21 +292,29 @@ def bridge_ros_args(profile, tune, ports, host='127.0.0.1', autopilot_config=Non
     return args
 
 
-def stack_processes(opts, python):
-    """The extra process and plant arguments of ``stack --actuation mavlink``.
+def bridge_main(argv=None):
+    """``python -m paduav_sim.sitl bridge --profile P --tune T --ports A,B``: the SITL bridge.
 
-    Returns ``(processes, plant_args)``: ``[('mavlink_bridge', argv), ('mavlink_odometry',
-    argv)]`` and the plant's ``-p`` arguments (actuation, profile, tune, odometry from the
-    centre autopilot, the three ports).
+    Becomes the ``mavlink_bridge`` node (``os.execv``, the same process, so the stack's
+    signals reach it) with :func:`bridge_ros_args` for the simulated autopilots on ``A`` and
+    ``B`` (``stack --actuation mavlink``, :func:`paduav_control.nodes.stack.mavlink_processes`).
     """
-    ports = free_udp_ports(3)
-    bridge = [python, '-m', 'paduav_control.nodes.mavlink_bridge', '--ros-args',
-              '-p', 'use_sim_time:=true'] + bridge_ros_args(opts.profile, opts.tune, ports[:2])
-    odometry = [python, '-m', 'paduav_control.nodes.mavlink_odometry', '--ros-args',
-                '-p', 'use_sim_time:=true', '-p', f'url:=udpin:127.0.0.1:{ports[2]}']
-    plant = ['-p', 'nodes.plant.actuation:=mavlink', '-p', f'nodes.plant.profile:={opts.profile}',
-             '-p', f'nodes.plant.tune:={opts.tune}', '-p', 'nodes.plant.odom_source:=mavlink',
-             '-p', f'nodes.plant.odom_port:={ports[2]}']
-    for i, port in zip((1, 2), ports):
-        plant += ['-p', f'nodes.plant.sitl_port{i}:={port}']
-    return [('mavlink_bridge', bridge), ('mavlink_odometry', odometry)], plant
+    import argparse
+    import sys
+    ap = argparse.ArgumentParser(prog='python -m paduav_sim.sitl bridge')
+    ap.add_argument('--profile', required=True)
+    ap.add_argument('--tune', required=True)
+    ap.add_argument('--ports', required=True, help='A,B: the UDP ports of the two links')
+    args = ap.parse_args(argv)
+    ports = [int(x) for x in args.ports.split(',')]
+    argv = [sys.executable, '-m', 'paduav_control.nodes.mavlink_bridge', '--ros-args',
+            '-p', 'use_sim_time:=true'] + bridge_ros_args(args.profile, args.tune, ports)
+    os.execv(sys.executable, argv)
+
+
+if __name__ == '__main__':
+    import sys
+    if sys.argv[1:2] != ['bridge']:
+        raise SystemExit('usage: python -m paduav_sim.sitl bridge --profile P --tune T '
+                         '--ports A,B')
+    bridge_main(sys.argv[2:])

@@ -22,11 +22,14 @@ from paduav_sim import scenario
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, '..', '..', '..'))
 PAPER_PROFILE = os.path.join(ROOT, 'config', 'profiles', 'paper.yaml')
+HARDWARE_PROFILE = os.path.join(ROOT, 'config', 'profiles', 'hardware.yaml')
 DESIGNED = {'k_p_beta': 0.2953125, 'k_d_beta': 0.1575}     # core.joint_design, docs
 
 
-def _params(profile=None, overrides=()):
-    return load_params(PAPER_PROFILE if profile == 'paper' else None, overrides)
+def _params(profile='hardware', overrides=()):
+    """``paper``, ``hardware`` (the extensions on) or ``shipped`` (config/paduav.yaml alone)."""
+    path = {'paper': PAPER_PROFILE, 'hardware': HARDWARE_PROFILE, 'shipped': None}[profile]
+    return load_params(path, overrides)
 
 
 def _run(params, name='case1', duration=None, seed=0, controller='singularity_free',
@@ -53,6 +56,8 @@ def test_options_follow_the_schema_and_the_paper_profile():
     assert opts.integral_gain > 0.0 and opts.force_management and opts.thrust_projection
     prof = _params('paper')
     assert ControlOptions.from_tree(prof.raw) == paper(opts)
+    # the shipped file has them off (the node stack does not implement them yet)
+    assert ControlOptions.from_tree(_params('shipped').raw) == paper(opts)
     assert (prof.gains.k_xi, prof.gains.k_p_beta, prof.gains.k_d_beta) == (2.0, 2.0, 2.0)
     with pytest.raises(ValueError, match='control.integral_gian'):
         _params(overrides=[('control.integral_gian', 0.1)])

@@ -8,6 +8,7 @@ chattering), and the final attitude and position on target.
 """
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -16,6 +17,9 @@ from paduav_control.core.params import load_params
 from paduav_sim import scenario
 
 WIDE = {'hinge': {'range_deg': [-720.0, 720.0]}}     # several turns: a continuous joint
+
+HARDWARE = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..', '..', 'config',
+                        'profiles', 'hardware.yaml')
 
 
 def _pitch(start, *segments):
@@ -65,7 +69,7 @@ def test_held_capability(name, monkeypatch):
         return made[-1]
 
     monkeypatch.setattr(scenario, 'make_controller', keep)
-    s, tab = scenario.run(_mapping(case), 'singularity_free', load_params())
+    s, tab = scenario.run(_mapping(case), 'singularity_free', load_params(HARDWARE))
     assert not s['diverged'], s['divergence_reason']
     for col in ('px', 'py', 'pz', 'qx', 'qw', 'beta1', 'beta2', 'T1', 'T2', 'tau1_y'):
         assert np.all(np.isfinite(tab[col])), col

@@ -96,13 +96,12 @@ def test_case1_singularity_free_paper_conditions(params):
     assert T.min() >= 0.0 and T.max() <= 40.0
 
 
-@pytest.mark.parametrize('profile', ['shipped', 'paper'])
+@pytest.mark.parametrize('profile', ['hardware', 'paper'])
 def test_case1_baseline_fails_near_vertical(params, profile):
     # the paper's controller diverges or loses the attitude; with the shipped force management
     # (the force projected onto the measured body plane) it no longer diverges but still ends
     # far outside issue 14's 0.1 m target
-    if profile == 'paper':
-        params = load_params(os.path.join(ROOT, 'config', 'profiles', 'paper.yaml'))
+    params = load_params(os.path.join(ROOT, 'config', 'profiles', f'{profile}.yaml'))
     s, tab = _run(params, 'case1', controller='baseline')
     late = tab['t'] > 9.0
     last = tab['t'] >= tab['t'][-1] - 2.0

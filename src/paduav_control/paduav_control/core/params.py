@@ -12,6 +12,7 @@ import copy
 from dataclasses import dataclass, field, fields
 import math
 import os
+import re
 
 import numpy as np
 import yaml
@@ -204,6 +205,9 @@ def default_tree():
     return _DEFAULT[path]
 
 
+_EXPONENT_FLOAT = re.compile(r'^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$')
+
+
 def parse_override(text, source='--ros-args -p'):
     """``NAME:=VALUE`` (the ROS habit) -> (name as written, value parsed as YAML)."""
     if ':=' not in text:
@@ -213,6 +217,8 @@ def parse_override(text, source='--ros-args -p'):
         value = yaml.safe_load(raw) if raw.strip() else ''
     except yaml.YAMLError as exc:
         raise ParamsError(f'{source} {text}: malformed value: {_yaml_reason(exc)}') from exc
+    if isinstance(value, str) and _EXPONENT_FLOAT.match(value.strip()):
+        value = float(value)   # YAML 1.1 reads 1e-06 as a string; ROS reads it as a double
     return name.strip(), value
 
 

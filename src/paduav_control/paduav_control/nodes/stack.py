@@ -154,6 +154,9 @@ def configure(opts, ros_args):
     mapping = load_scenario(opts.scenario)
     spec, model, _ = build(mapping, params=params_from_tree(base), overrides=values)
     tree = model.raw
+    from paduav_control.nodes.node_config import refuse_unimplemented
+    refuse_unimplemented({f'control.{k}': v for k, v in tree['control'].items()},
+                         f'the configuration of stack --scenario {spec["name"]}')
     opts.scenario_name = spec['name']
     opts.controller = opts.controller or tree['nodes']['controller']
     opts.mode = opts.mode or tree['nodes']['plant']['mode']
@@ -188,11 +191,11 @@ def configure(opts, ros_args):
 def _plant_run_overrides(values):
     """Split ``-p`` overrides into parameter-file keys and the plant's own run parameters.
 
-    A ``nodes.plant.*`` name that is not a key of ``config/paduav.yaml`` but a run parameter the
-    plant node declares (``paduav_sim.plant_params.PLANT_SPECS``, e.g. the SITL fault
-    injection) is checked against its declaration and passed to the plant alone; every other
-    name stays in the validated tree (an unknown one is refused there, naming the nearest key).
-    Returns ``(file overrides, [(name, value)] for the plant)``.
+    A ``nodes.plant.*`` name that is not a key of ``config/paduav.yaml`` is a run parameter of
+    the plant node (e.g. the SITL fault injection): it is passed to the plant alone, which
+    refuses one it does not declare (:func:`paduav_control.nodes.node_config.check_overrides`,
+    exit 2). Every other name stays in the validated tree. Returns ``(file overrides,
+    [(name, value)] for the plant)``.
     """
     from paduav_control.core.schema import lookup, PARAMS_SCHEMA
     keep, run = [], []
@@ -201,14 +204,8 @@ def _plant_run_overrides(values):
             try:
                 lookup(PARAMS_SCHEMA, name)
             except ConfigError:
-                from paduav_sim.plant_params import PLANT_SPECS
-                spec = {s.name: s for s in PLANT_SPECS}.get(name)
-                if spec is not None:
-                    err = spec.check(value)
-                    if err:
-                        raise cli.UserError(f'--ros-args -p {name}: {err}')
-                    run.append((name, value))
-                    continue
+                run.append((name, value))
+                continue
         keep.append((name, value))
     return keep, run
 
@@ -266,6 +263,41 @@ def plant_ros_args(opts):
     return args
 
 
+def free_udp_ports(n=2, host='127.0.0.1'):
+    """``n`` UDP ports free on ``host`` now (bound to port 0 together, then released)."""
+    import socket
+    socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(n)]
+    try:
+        for sock in socks:
+            sock.bind((host, 0))
+        return [sock.getsockname()[1] for sock in socks]
+    finally:
+        for sock in socks:
+            sock.close()
+
+
+def mavlink_processes(opts, python):
+    """The extra processes and plant arguments of ``--actuation mavlink``.
+
+    Returns ``([('mavlink_bridge', argv), ('mavlink_odometry', argv)], plant_args)``. The
+    bridge is started through ``python -m paduav_sim.sitl bridge``, which sets the bridge's
+    airframe calibration from the simulated autopilots' model and then becomes the
+    ``mavlink_bridge`` node (the same process); the plant gets the actuation, the profile, the
+    tune, odometry from the centre autopilot and the three ports.
+    """
+    ports = free_udp_ports(3)
+    bridge = [python, '-m', 'paduav_sim.sitl', 'bridge', '--profile', opts.profile,
+              '--tune', opts.tune, '--ports', f'{ports[0]},{ports[1]}']
+    odometry = [python, '-m', 'paduav_control.nodes.mavlink_odometry', '--ros-args',
+                '-p', 'use_sim_time:=true', '-p', f'url:=udpin:127.0.0.1:{ports[2]}']
+    plant = ['-p', 'nodes.plant.actuation:=mavlink', '-p', f'nodes.plant.profile:={opts.profile}',
+             '-p', f'nodes.plant.tune:={opts.tune}', '-p', 'nodes.plant.odom_source:=mavlink',
+             '-p', f'nodes.plant.odom_port:={ports[2]}']
+    for i, port in zip((1, 2), ports):
+        plant += ['-p', f'nodes.plant.sitl_port{i}:={port}']
+    return [('mavlink_bridge', bridge), ('mavlink_odometry', odometry)], plant
+
+
 def process_commands(opts, python=None):
     """``[(name, argv)]`` of every process of the run."""
     python = python or sys.executable
@@ -275,8 +307,7 @@ def process_commands(opts, python=None):
     plant = plant_ros_args(opts)
     sitl_procs = []
     if getattr(opts, 'actuation', 'direct') == 'mavlink':   # the bridge drives the autopilots
-        from paduav_sim.sitl import stack_processes
-        sitl_procs, sitl_args = stack_processes(opts, python)
+        sitl_procs, sitl_args = mavlink_processes(opts, python)
         plant = plant + sitl_args
     if opts.layout in ('composed', 'direct'):
         argv = [python, '-m', 'paduav_sim.plant_node', '--composed', '--executor',
