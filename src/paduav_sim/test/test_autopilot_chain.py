@@ -22,12 +22,16 @@ from paduav_sim.autopilot.study import BOUNDS, holds
 from paduav_sim.world import SimWorld
 
 SHORT_CASE1 = 14.0
+# docs/deploy_path.md's results and these checks fly the paper's controller through the chain
+PAPER = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..', '..', 'config',
+                     'profiles', 'paper.yaml')
 
 
 def _short_case1(profile, tune):
     scn = scenario.load_scenario('case1')
-    summary, table = scenario.run(scn, duration=SHORT_CASE1, plots=False, actuation={
-        'kind': 'autopilot', 'profile': profile, 'tune': tune})
+    summary, table = scenario.run(scn, params=load_params(PAPER), duration=SHORT_CASE1,
+                                  plots=False, actuation={
+                                      'kind': 'autopilot', 'profile': profile, 'tune': tune})
     assert summary['actuation'] == 'autopilot' and summary['profile'] == profile
     assert table['t'][-1] == pytest.approx(SHORT_CASE1 - 0.005)
     return summary
