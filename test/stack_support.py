@@ -16,10 +16,9 @@ import pytest
 
 WS = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CONFIG = os.path.join(WS, 'config', 'paduav.yaml')
-# What the stack runs and the headless runner is compared with: the paper's controller
-# (config/profiles/paper.yaml over paduav.yaml). The nodes implement the paper's chain; the
-# extensions of the control: section (integral, force management) exist in the headless chain
-# (core.controller) only so far, so the shipped defaults would not agree row by row.
+# What every stack run of the suites flies and the headless runner is compared with: the
+# paper's controller (config/profiles/paper.yaml over paduav.yaml), the one the comparisons'
+# tolerances were set with. Every helper below uses it (stack_command, node_commands, headless).
 FLOWN = os.path.join(WS, 'config', 'profiles', 'paper.yaml')
 
 # Columns compared between the node stack and the headless runner for the same seed.
@@ -197,7 +196,7 @@ def assert_case_bounds(summary, scenario):
 def node_commands(*stack_args):
     """``[(name, argv)]`` of the separate node processes ``stack`` would start."""
     from paduav_control.nodes import stack
-    opts = stack.build_parser().parse_args(['--config', CONFIG, *[str(a) for a in stack_args]])
+    opts = stack.build_parser().parse_args(['--config', FLOWN, *[str(a) for a in stack_args]])
     return stack.process_commands(opts)
 
 

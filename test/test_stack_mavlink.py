@@ -20,11 +20,11 @@ ANGLE_TOL = 1e-3         # rad
 
 
 def _chain(scenario, duration, seed, profile, tune='stock'):
-    from stack_support import CONFIG
+    from stack_support import FLOWN
 
     from paduav_control.core.params import load_params
     from paduav_sim import scenario as runner
-    return runner.run(runner.load_scenario(scenario), 'singularity_free', load_params(CONFIG),
+    return runner.run(runner.load_scenario(scenario), 'singularity_free', load_params(FLOWN),
                       duration=duration, seed=seed, plots=False,
                       actuation={'kind': 'autopilot', 'profile': profile, 'tune': tune})
 
