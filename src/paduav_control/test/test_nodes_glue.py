@@ -46,15 +46,33 @@ def test_synchronizer_drops_oldest_incomplete_stamps():
     assert sync.pending <= 4 and sync.dropped >= 6
 
 
-def test_delayed_signal_holds_the_first_sample_without_priming():
+def test_delayed_signal_has_nothing_until_a_sample_is_old_enough():
     sig = timing.DelayedSignal(0.01)
     assert sig.get(0) is None
     sig.push(0, 'first')
     sig.push(5_000_000, 'second')
-    assert sig.get(5_000_000)[1] == 'first'
+    assert sig.get(5_000_000) is None              # no sample 10 ms old: not computable yet
     sig.push(10_000_000, 'third')
     assert sig.get(10_000_000)[1] == 'first'
     assert sig.get(15_000_000)[1] == 'second'
+
+
+def test_synchronizer_keeps_a_stamp_its_callback_was_not_ready_for():
+    ready, fired = [False], []
+
+    def fire(ns, values):
+        if not ready[0]:
+            return False
+        fired.append((ns, dict(values)))
+        return None
+
+    sync = timing.StampSynchronizer(('a', 'b'), fire)
+    sync.add('a', 10, 1)
+    assert sync.add('b', 10, 2) and fired == [] and sync.not_ready == 1
+    assert sync.last_fired is None and sync.pending == 1
+    ready[0] = True
+    assert sync.add('a', 10, 3)                    # the stamp's input offered again: fires
+    assert fired == [(10, {'a': 3, 'b': 2})] and sync.last_fired == 10 and sync.pending == 0
 
 
 def test_stamp_round_trip_including_negative_times():

@@ -110,7 +110,7 @@ class LockstepProtocol:
         self._publish_sample(sample, ns)
         if self.k == 0:
             # the priming sample again, after t_0's: a subscriber matched between the two
-            # still holds the priming sample (DelayedSignal keeps the oldest one)
+            # still holds the priming sample (DelayedSignal counts the oldest until it releases)
             for publisher, msg in self._prime_msgs:
                 self._publish(publisher, msg)
         clock = ClockMsg()

@@ -118,18 +118,20 @@ class AttitudeControllerNode(PaduavNode):
         self.offer(self._sync, 'joint_states', ns, None)
 
     def _fire(self, ns, inputs):
+        measured = self.delayed(ns, self._att, self._rate, self._beta)
+        if measured is None:
+            return False
+        q, omega, beta = measured
         if self.take_reconfigure():
             self._build()
         sp = inputs['setpoint']
-        q = self._att.get(ns)[1]
-        omega = self._rate.get(ns)[1]
         nominal = 1.0 / self.p('sim.control_rate_hz')
         dt = ns_to_sec(ns - self._last_ns) if self._last_ns is not None else nominal
         if not dt > 0.0:
             dt = nominal
         alloc_memory = self._alloc_memory
         if alloc_memory is None:
-            alloc_memory = self._alloc.initial_memory(self._beta.get(ns)[1])
+            alloc_memory = self._alloc.initial_memory(beta)
         try:
             tau_b, att_memory = self._ctrl.update(q, omega, sp, self._att_memory)
             alloc, alloc_memory = self._alloc.update(sp.force_body, tau_b, alloc_memory, dt)

@@ -226,6 +226,19 @@ class PaduavNode(Node):
         elif sync.last_fired != fired:
             self.work.add(time.monotonic() - start)
 
+    def delayed(self, ns, *signals):
+        """The values of the delayed inputs ``signals`` at stamp ``ns``, or None.
+
+        None (counted as ``delayed_not_ready``) when one of them has no sample old enough yet:
+        the node's ``_fire`` then returns False and the stamp waits (see
+        :class:`~paduav_control.nodes.timing.StampSynchronizer`).
+        """
+        values = [signal.get(ns) for signal in signals]
+        if any(value is None for value in values):
+            self.count('delayed_not_ready')
+            return None
+        return [value[1] for value in values]
+
     def set_status(self, level, message):
         """Set the node's diagnostic level (0 OK, 1 WARN, 2 ERROR) and message."""
         self._status_level = int(level)

@@ -69,11 +69,13 @@ class JointTrackerNode(PaduavNode):
         self.offer(self._sync, 'joint_states', ns, None)
 
     def _fire(self, ns, inputs):
+        measured = self.delayed(ns, self._angle, self._rate)
+        if measured is None:
+            return False
+        beta, beta_dot = measured
         if self.take_reconfigure():
             self._build()
         cmd = inputs['allocation']
-        beta = self._angle.get(ns)[1]
-        beta_dot = self._rate.get(ns)[1]
         try:
             tau_y = self._tracker.update(beta, beta_dot, cmd.beta_d, cmd.beta_dot_d)
         except InvalidInput as exc:

@@ -64,10 +64,12 @@ class PositionControllerNode(PaduavNode):
             self.offer(self._sync, 'reference', got[0], got[1])
 
     def _fire(self, ns, inputs):
+        measured = self.delayed(ns, self._pos, self._vel)
+        if measured is None:
+            return False
+        p, v = measured
         if self.take_reconfigure():
             self._build()
-        p = self._pos.get(ns)[1]
-        v = self._vel.get(ns)[1]
         try:
             force = self._ctrl.update(p, v, inputs['reference'])
         except InvalidInput as exc:

@@ -60,9 +60,15 @@ class StampSynchronizer:
         self._pending = {}
         self.last_fired = None
         self.dropped = 0
+        self.not_ready = 0
 
     def add(self, name, ns, value):
-        """Offer one input sample; returns False when it is late or a duplicate."""
+        """Offer one input sample; returns False when it is late or a duplicate.
+
+        When the callback returns False (not ready: a delayed input has no sample old enough
+        for ``ns`` yet), the stamp is not fired: it stays pending, complete, and fires again
+        when one of its inputs is offered again (the plant re-sends the step).
+        """
         if name not in self.names:
             raise KeyError(name)
         if self.last_fired is not None and ns <= self.last_fired:
@@ -73,10 +79,13 @@ class StampSynchronizer:
         slot = self._pending.setdefault(ns, {})
         slot[name] = value
         if len(slot) == len(self.names):
+            previous, self.last_fired = self.last_fired, ns
+            if self._callback(ns, slot) is False:
+                self.last_fired = previous
+                self.not_ready += 1
+                return True
             for key in [k for k in self._pending if k <= ns]:
                 del self._pending[key]
-            self.last_fired = ns
-            self._callback(ns, slot)
         elif len(self._pending) > self._max_pending:
             del self._pending[min(self._pending)]
             self.dropped += 1
@@ -89,17 +98,20 @@ class StampSynchronizer:
 
 
 class DelayedSignal:
-    """A :class:`DelayLine` on integer-nanosecond stamps that holds its oldest sample.
+    """A :class:`DelayLine` on integer-nanosecond stamps: the value seen ``delay`` later.
 
-    Until the line releases its first sample, the OLDEST sample received is returned (the
-    vehicle was at that state before the run started), so a delayed input never blocks the
-    first steps. The lockstep plant sends a priming sample stamped -100 s before t_0, as the
-    headless runner primes its delay lines; a priming sample that arrives after the t_0 sample
-    (a subscriber matched in between) still becomes the held one.
+    :meth:`get` returns the newest sample at least ``delay`` old, or None while there is none:
+    the node cannot compute that stamp yet, and must not guess with a newer sample (the headless
+    runner never does). The lockstep plant sends a priming sample stamped -100 s before t_0, as
+    the headless runner primes its delay lines, so the first steps never wait. A subscriber
+    matched between the priming sample and t_0's receives the priming sample after t_0's (the
+    plant re-sends it): until the line has released anything, the oldest sample received counts,
+    so the late subscriber still sees what the headless runner's primed line holds.
     """
 
     def __init__(self, delay):
         self.line = DelayLine(delay)
+        self._delay_ns = sec_to_ns(self.line.delay)
         self._first = None
         self._released = False
 
@@ -115,15 +127,14 @@ class DelayedSignal:
         return self.line.push(ns_to_sec(ns), value)
 
     def get(self, ns):
-        """Return ``(stamp s, value)`` seen at time ``ns``, or None before any sample."""
+        """``(stamp s, value)`` seen at time ``ns``, or None when no sample is old enough."""
         out = self.line.get(ns_to_sec(ns))
-        if out is None:
-            if self._first is not None:
-                return ns_to_sec(self._first[0]), self._first[1]
-            return None
-        self._released = True
-        return out
-
+        if out is not None:
+            self._released = True
+            return out
+        if self._first is not None and self._first[0] <= ns - self._delay_ns:
+            return ns_to_sec(self._first[0]), self._first[1]
+        return None
 
 
 def steady_clock():
