@@ -15,8 +15,9 @@ import re
 import numpy as np
 
 from paduav_control.core.params import default_config_path, params_from_tree, read_yaml
+from paduav_control.core.scenario_schema import INITIAL
 from paduav_control.core.scenarios import find_yaml
-from paduav_control.core.schema import ConfigError, flatten, INITIAL, PARAMS_SCHEMA, PLANT_SCHEMA
+from paduav_control.core.schema import ConfigError, flatten, PARAMS_SCHEMA, PLANT_SCHEMA
 
 from . import scenario as scenario_mod
 from .campaign_metrics import BOOL_METRICS, METRIC_DEFAULTS, METRICS, RECOVERY_ATTITUDES

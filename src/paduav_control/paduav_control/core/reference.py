@@ -518,7 +518,7 @@ def from_config(cfg, base_dir=None, path='reference'):
     """Build a :class:`FlatTrajectory` from a validated ``reference:`` mapping (radians).
 
     ``cfg`` is the output of :func:`paduav_control.core.schema.validate` with
-    :data:`~paduav_control.core.schema.SCENARIO_SCHEMA` (docs/scenarios.md); ``base_dir``
+    :data:`~paduav_control.core.scenario_schema.SCENARIO_SCHEMA` (docs/scenarios.md); ``base_dir``
     resolves a relative CSV path. Raises :class:`ReferenceError` naming the key.
     """
     if 'waypoints' in cfg:

@@ -3,7 +3,7 @@
 ROS-free, shared by the headless runner (:mod:`paduav_sim.scenario`), the ``stack`` and the
 reference node, so that every runner accepts and refuses the same files with the same
 messages. The format is in ``docs/scenarios.md``; the schema is
-:data:`paduav_control.core.schema.SCENARIO_SCHEMA`.
+:data:`paduav_control.core.scenario_schema.SCENARIO_SCHEMA`.
 """
 
 import math
@@ -22,7 +22,8 @@ from .params import (
     read_yaml,
     validate_params,
 )
-from .schema import ConfigError, merge, nearest, SCENARIO_SCHEMA, validate
+from .scenario_schema import SCENARIO_SCHEMA
+from .schema import ConfigError, merge, nearest, validate
 
 
 def scenario_dir():
