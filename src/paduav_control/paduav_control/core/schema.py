@@ -5,7 +5,8 @@ unit, range, description, all in one place); :data:`PARAMS_SCHEMA` gathers the s
 :data:`PLANT_SCHEMA` the plant's truth in a scenario. The validator that checks a YAML tree
 against a schema (unknown keys with the nearest valid one, missing keys, ``_deg`` angles
 converted once, ranges and choices) is :mod:`paduav_control.core.validation`; its names are
-re-exported here (``schema.validate``, ``schema.ConfigError``, ``schema.Key``, ...). The
+re-exported here (``schema.validate``, ``schema.ConfigError``, ``schema.Key``, ...; the
+polymorphic entries ``Variant``, ``ListOf``, ``Section`` only from there). The
 scenario files' schema is :mod:`paduav_control.core.scenario_schema` (``SCENARIO_SCHEMA``,
 ``INITIAL``, ...; also reachable as ``schema.SCENARIO_SCHEMA``).
 
@@ -19,23 +20,18 @@ import math
 from .validation import (  # noqa: F401 - re-exported: the schema API
     _nonneg,
     _pos,
-    ANY,
     BOOL,
     ConfigError,
     flatten,
     FLOAT,
     INT,
     Key,
-    ListOf,
     lookup,
     merge,
     nearest,
-    Section,
     set_dotted,
     STR,
-    STRS,
     validate,
-    Variant,
     VEC,
     where,
 )
