@@ -27,7 +27,8 @@ METRICS_VERSION = 1
 # Simulator sources that decide a run (campaign*.py, plots*.py and the ROS node do not; the
 # compiled kernel _physics.c gives the bits of dynamics.py + integrator.py, a tested identity,
 # and is not installed).
-SIM_SOURCES = ('__init__.py', 'dynamics.py', 'integrator.py', 'world.py', 'scenario.py')
+SIM_SOURCES = ('__init__.py', 'dynamics.py', 'integrator.py', 'world.py', 'plant_truth.py',
+               'feedback_delays.py', 'scenario.py')
 
 
 def code_fingerprint():

@@ -21,23 +21,25 @@ subplane's rotor group, a sensor dropout holds the last sample of its streams in
 Randomness comes from ``numpy.random.SeedSequence(seed)`` spawned into independent generators
 for the sensor noise and the disturbance, so the disturbance does not depend on how often the
 sensors are read, and a run with the same seed and call sequence repeats bit for bit.
+
+The plant's truth (:class:`PlantModel`, :func:`plant_model`) is :mod:`paduav_sim.plant_truth`
+and the delays :mod:`paduav_sim.feedback_delays`; both are re-exported here.
 """
 
 import array
-from dataclasses import dataclass, field
 import math
 import warnings
 
 import numpy as np
 
 from paduav_control.core import so3
-from paduav_control.core.delay import DelayLine
-from paduav_control.core.params import VehicleParams
-from paduav_control.core.schema import merge, STREAMS
+from paduav_control.core.schema import STREAMS
 from paduav_control.core.types import BodyState
 
 from .dynamics import PaduavDynamics
+from .feedback_delays import FeedbackDelays
 from .integrator import mul_exp, rkmk4_step
+from .plant_truth import plant_model, plant_tree, PlantModel  # noqa: F401 - re-exported
 
 try:  # the compiled kernel (setup.py builds it); the Python reference works without it
     from . import _physics
@@ -49,82 +51,6 @@ PHYSICS_BACKENDS = ('auto', 'compiled', 'python')
 FIELDS = {'position': 'p', 'velocity': 'v', 'attitude': 'q', 'angular_velocity': 'omega',
           'joint_angle': 'beta', 'joint_rate': 'beta_dot'}   # stream -> BodyState field
 
-
-@dataclass
-class PlantModel:
-    """The plant's true vehicle (a scenario's ``plant:``; the controller's model by default).
-
-    ``vehicle`` (masses, inertias, arm length, thrust and torque limits, gravity),
-    ``rotor_time_constant`` [s], ``clip_torque``, ``hinge`` (the ``hinge:`` section, radians).
-    """
-
-    vehicle: VehicleParams = field(default_factory=VehicleParams)
-    rotor_time_constant: float = 0.0
-    clip_torque: bool = True
-    hinge: dict = None
-
-
-def plant_tree(params, plant=None):
-    """The plant's tree (:data:`~paduav_control.core.schema.PLANT_SCHEMA`, radians).
-
-    The controller's model (:class:`PaduavParams` ``params``) with a scenario's validated
-    partial ``plant:`` tree (``vehicle``, ``rotor_time_constant``, ``clip_torque``,
-    ``hinge``) merged over it.
-    """
-    raw = params.raw
-    base = {'vehicle': {f: (v.tolist() if isinstance(v, np.ndarray) else v)
-                        for f, v in vars(params.vehicle).items()},
-            'rotor_time_constant': raw['sim']['rotor_time_constant'],
-            'clip_torque': raw['sim']['clip_torque'], 'hinge': raw['hinge']}
-    return merge(base, plant or {})
-
-
-def plant_model(params, plant=None):
-    """:class:`PlantModel` of :func:`plant_tree`: the model with ``plant:`` merged over it."""
-    tree = plant_tree(params, plant)
-    vehicle = VehicleParams(**{k: (np.array(v, dtype=float) if isinstance(v, list) else v)
-                               for k, v in tree['vehicle'].items()})
-    return PlantModel(vehicle, float(tree['rotor_time_constant']), bool(tree['clip_torque']),
-                      dict(tree['hinge']))
-
-
-class FeedbackDelays:
-    """Per-stream transport delays of sensor samples (Section 5) built on DelayLine.
-
-    Parameters
-    ----------
-    delays : dict stream -> delay [s] (keys of :data:`STREAMS`)
-    """
-
-    def __init__(self, delays):
-        self.lines = {name: DelayLine(float(delays[name])) for name in STREAMS}
-
-    def push(self, sample):
-        """Add a ``BodyState`` sample (stamped ``sample.t``) to every stream."""
-        for line in self.lines.values():
-            line.push(sample.t, sample)
-
-    def prime(self, sample):
-        """Fill every stream with ``sample`` as if it had been held since ``-inf``."""
-        for line in self.lines.values():
-            line.push(sample.t - line.delay - 1.0, sample)
-
-    def get(self, now):
-        """Delayed measurement at ``now`` [s], or None until every stream has a sample.
-
-        p from the position stream, v from the velocity stream, q from attitude, omega from
-        angular_velocity, beta from joint_angle, beta_dot from joint_rate; ``t`` is the stamp
-        of the attitude sample.
-        """
-        got = {}
-        for name, line in self.lines.items():
-            item = line.get(now)
-            if item is None:
-                return None
-            got[name] = item[1]
-        return BodyState(p=got['position'].p, v=got['velocity'].v, q=got['attitude'].q,
-                         omega=got['angular_velocity'].omega, beta=got['joint_angle'].beta,
-                         beta_dot=got['joint_rate'].beta_dot, t=got['attitude'].t)
 
 
 class SimWorld:
