@@ -77,6 +77,41 @@ def seed(text):
     return value
 
 
+BRIDGE_PROFILES = ('attitude_thrust', 'rates_thrust', 'actuator_controls')
+
+
+def add_run_arguments(ap, scenario_default=None, actuation=None, actuation_help='',
+                      tune_help='tune in config/autopilot.yaml'):
+    """Add the run arguments both runners share (``scenario`` headless and ``stack``).
+
+    ``--scenario`` (required unless ``scenario_default``), ``--controller``, ``--duration``,
+    ``--seed``, ``--ideal``, ``--config``, ``--out``, ``--no-plots``; with ``actuation`` (the
+    runner's name of the way through the bridge: ``autopilot`` or ``mavlink``) also
+    ``--actuation direct|<actuation>``, ``--profile`` (the bridge output profile) and
+    ``--tune``.
+    """
+    ap.add_argument('--scenario', required=scenario_default is None, default=scenario_default,
+                    help='name in config/scenarios or a path')
+    ap.add_argument('--controller', default=None, choices=('singularity_free', 'baseline'),
+                    help='default: nodes.controller of the configuration')
+    ap.add_argument('--duration', type=positive_seconds, default=None,
+                    help="simulated time [s] (default: the scenario's)")
+    ap.add_argument('--seed', type=seed, default=0)
+    ap.add_argument('--ideal', action='store_true',
+                    help='no noise, delays, disturbance or rotor lag')
+    ap.add_argument('--config', default=None,
+                    help='a (partial) parameter file merged over config/paduav.yaml')
+    ap.add_argument('--out', default=None,
+                    help='output directory (default: out/<scenario>-<controller>)')
+    ap.add_argument('--no-plots', action='store_true')
+    if actuation:
+        ap.add_argument('--actuation', default='direct', choices=('direct', actuation),
+                        help=actuation_help)
+        ap.add_argument('--profile', default='attitude_thrust', choices=BRIDGE_PROFILES,
+                        help=f'bridge output profile (with --actuation {actuation})')
+        ap.add_argument('--tune', default='stock', help=tune_help)
+
+
 def split_ros_args(argv):
     """Split ``argv`` at ``--ros-args``: (own arguments, ``-p`` overrides, other ROS args).
 

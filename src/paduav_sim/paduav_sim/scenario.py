@@ -401,27 +401,10 @@ def _json_default(x):
 def build_parser():
     """The command line of ``scenario`` (errors are one line, exit 2)."""
     ap = cli.Parser(prog='scenario', description='Run a PADUAV scenario headless.')
-    ap.add_argument('--scenario', required=True, help='name in config/scenarios or a path')
-    ap.add_argument('--controller', default=None, choices=('singularity_free', 'baseline'),
-                    help='default: nodes.controller of the configuration')
-    ap.add_argument('--duration', type=cli.positive_seconds, default=None,
-                    help="simulated time [s] (default: the scenario's)")
-    ap.add_argument('--seed', type=cli.seed, default=0)
-    ap.add_argument('--ideal', action='store_true',
-                    help='no noise, delays, disturbance or rotor lag')
-    ap.add_argument('--config', default=None,
-                    help='a (partial) parameter file merged over config/paduav.yaml')
+    cli.add_run_arguments(
+        ap, actuation='autopilot', actuation_help='direct: commands act on the plant; autopilot: '
+        'through the bridge mapping and two simulated flight controllers')
     ap.add_argument('--scenario-dir', default=None)
-    ap.add_argument('--no-plots', action='store_true')
-    ap.add_argument('--out', default=None,
-                    help='output directory (default: out/<scenario>-<controller>)')
-    ap.add_argument('--actuation', default='direct', choices=('direct', 'autopilot'),
-                    help='direct: commands act on the plant; autopilot: through the bridge '
-                         'mapping and two simulated flight controllers')
-    ap.add_argument('--profile', default='attitude_thrust',
-                    choices=('attitude_thrust', 'rates_thrust', 'actuator_controls'),
-                    help='bridge output profile (with --actuation autopilot)')
-    ap.add_argument('--tune', default='stock', help='tune in config/autopilot.yaml')
     ap.add_argument('--autopilot-config', default=None, help='autopilot.yaml')
     return ap
 

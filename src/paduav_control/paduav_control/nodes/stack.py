@@ -45,11 +45,10 @@ import os
 import signal
 import subprocess
 import sys
-import threading
-import time
 
 from paduav_control import cli
 from paduav_control.core.schema import ConfigError
+from paduav_control.nodes.supervisor import RECORDER_DRAIN_WAIT, Supervisor  # noqa: F401
 
 NODE_MODULES = (
     # (process name, module, extra ROS arguments)
@@ -65,26 +64,18 @@ DELAY_KEYS = ('position', 'velocity', 'attitude', 'angular_velocity', 'joint_ang
               'joint_rate')
 LAYOUTS = ('processes', 'composed', 'direct')
 EXIT_NODE_DIED = cli.EXIT_NODE_DIED
-RECORDER_DRAIN_WAIT = 15.0  # s (wall): the recorder's own drain, at most 10 s, plus margin
 EXIT_INTERRUPTED = cli.EXIT_INTERRUPTED
 
 
 def build_parser():
     """The command-line parser of ``stack`` (a bad option is one line, exit 2)."""
     ap = cli.Parser(prog='stack', description=__doc__.split('\n\n')[0])
-    ap.add_argument('--scenario', default='case1', help='name in config/scenarios or a path')
-    ap.add_argument('--controller', default=None, choices=('singularity_free', 'baseline'),
-                    help='default: nodes.controller of the configuration')
-    ap.add_argument('--duration', type=cli.positive_seconds, default=None,
-                    help="simulated time [s] (default: the scenario's)")
-    ap.add_argument('--seed', type=cli.seed, default=0)
-    ap.add_argument('--ideal', action='store_true',
-                    help='no noise, delays, disturbance or rotor lag')
+    cli.add_run_arguments(
+        ap, scenario_default='case1', actuation='mavlink', actuation_help='direct: the commands '
+        'act on the plant; mavlink: through the mavlink_bridge node to two simulated PX4 over '
+        'UDP (paduav_sim.sitl)', tune_help='autopilot tune in config/autopilot.yaml')
     ap.add_argument('--mode', default=None, choices=('lockstep', 'realtime'),
                     help='default: nodes.plant.mode of the configuration')
-    ap.add_argument('--out', default=None,
-                    help='output directory (default: out/<scenario>-<controller>)')
-    ap.add_argument('--no-plots', action='store_true')
     ap.add_argument('--layout', default=None, choices=LAYOUTS,
                     help='processes: one per node; composed: one process; direct: one process, '
                          'loop topics in-process (default: stack.layout, or '
@@ -98,20 +89,11 @@ def build_parser():
                     help='default: recording.storage of the configuration')
     ap.add_argument('--from-bag', default=None, metavar='BAG',
                     help='only make trajectory.csv, summary.json and plots from a bag')
-    ap.add_argument('--config', default=None,
-                    help='a (partial) parameter file merged over config/paduav.yaml')
     ap.add_argument('--domain-id', type=_domain_id, default=None,
                     help='ROS_DOMAIN_ID for the run')
     ap.add_argument('--command-timeout', type=cli.positive_seconds, default=None,
                     help='lockstep: wall seconds to wait for a command [s] '
                          '(default: nodes.plant.command_timeout)')
-    ap.add_argument('--actuation', default='direct', choices=('direct', 'mavlink'),
-                    help='direct: the commands act on the plant; mavlink: through the '
-                    'mavlink_bridge node to two simulated PX4 over UDP (paduav_sim.sitl)')
-    ap.add_argument('--profile', default='attitude_thrust',
-                    choices=('attitude_thrust', 'rates_thrust', 'actuator_controls'),
-                    help='bridge output profile (with --actuation mavlink)')
-    ap.add_argument('--tune', default='stock', help='autopilot tune in config/autopilot.yaml')
     ap.add_argument('--ros-arg', action='append', default=[], metavar='ARG',
                     help='one argument for after --ros-args (repeatable), e.g. '
                          '--ros-arg=-p --ros-arg=gains.k_p:=1.5')
@@ -331,118 +313,6 @@ def process_commands(opts, python=None):
                                    '--storage', opts.bag_storage, '--executor', opts.executor,
                                    '--ros-args'] + common))
     return procs
-
-
-class Supervisor:
-    """Start processes, forward their output with a prefix, stop them all cleanly."""
-
-    def __init__(self, commands, env=None, out=None, grace=8.0):
-        self.commands = commands
-        self.grace = float(grace)
-        self.env = env
-        self.out = out or sys.stdout
-        self.procs = {}
-        self._threads = []
-        self._lock = threading.Lock()
-        self.stop_requested = None
-
-    def log(self, text):
-        """Print one supervisor line."""
-        with self._lock:
-            print(f'[stack] {text}', file=self.out, flush=True)
-
-    def _forward(self, name, stream):
-        for line in iter(stream.readline, ''):
-            with self._lock:
-                self.out.write(f'[{name}] {line}' if line.endswith('\n') else
-                               f'[{name}] {line}\n')
-                self.out.flush()
-        stream.close()
-
-    def start(self):
-        """Start every process (each in its own session, so only we signal it)."""
-        for name, argv in self.commands:
-            proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                    stdin=subprocess.DEVNULL, text=True, bufsize=1,
-                                    env=self.env, start_new_session=True)
-            self.procs[name] = proc
-            thread = threading.Thread(target=self._forward, args=(name, proc.stdout),
-                                      daemon=True)
-            thread.start()
-            self._threads.append(thread)
-            self.log(f'started {name} (pid {proc.pid})')
-
-    def request_stop(self, signum, frame=None):
-        """Signal handler: remember the request; the supervision loop stops everything."""
-        self.stop_requested = signum
-
-    def wait(self, main='plant', poll=0.1):
-        """Supervise until ``main`` exits, another process dies, or a stop is requested.
-
-        Returns
-        -------
-        int
-            The exit code of the run (see the module docstring).
-        """
-        while True:
-            if self.stop_requested is not None:
-                self.log(f'signal {self.stop_requested}: stopping every process')
-                self.stop_all()
-                return EXIT_INTERRUPTED
-            for name, proc in self.procs.items():
-                code = proc.poll()
-                if code is None:
-                    continue
-                if name == main or len(self.procs) == 1:
-                    self.log(f'{name} finished with exit code {code}')
-                    rec = self.procs.get('recorder')
-                    if rec is not None and name != 'recorder':
-                        # it writes what is still queued and closes the bag by itself once
-                        # the run's end is announced; a signal only if it does not
-                        try:
-                            rec.wait(timeout=RECORDER_DRAIN_WAIT)
-                        except subprocess.TimeoutExpired:
-                            self.log('recorder still running: stopping it')
-                    self.stop_all(first=[n for n in self.procs if n == 'recorder'])
-                    return code
-                self.log(f'ERROR: {name} died with exit code {code}; stopping the run')
-                self.stop_all(first=[main] if main in self.procs else [])
-                return EXIT_NODE_DIED
-            time.sleep(poll)
-
-    def stop_all(self, first=(), grace=None):
-        """Stop every live process: SIGINT (``first`` ones first), then SIGTERM, then SIGKILL.
-
-        The ``first`` group (the plant, so that it writes its outputs, or the recorder, so that
-        it closes its bag) is signalled and waited for before the others.
-        """
-        grace = self.grace if grace is None else grace
-        groups = [[n for n in first if n in self.procs],
-                  [n for n in self.procs if n not in first]]
-        for group in groups:
-            for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 3.0),
-                              (signal.SIGKILL, 3.0)):
-                live = [n for n in group if self.procs[n].poll() is None]
-                if not live:
-                    break
-                if sig != signal.SIGINT:
-                    self.log(f'sending {signal.Signals(sig).name} to {", ".join(live)}')
-                for name in live:
-                    try:
-                        self.procs[name].send_signal(sig)
-                    except ProcessLookupError:
-                        pass
-                deadline = time.monotonic() + wait
-                for name in live:
-                    self._wait_one(name, max(0.0, deadline - time.monotonic()))
-        for thread in self._threads:
-            thread.join(timeout=2.0)
-
-    def _wait_one(self, name, timeout):
-        try:
-            self.procs[name].wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            pass
 
 
 def run(opts, out=None):
