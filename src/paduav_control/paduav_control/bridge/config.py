@@ -13,6 +13,8 @@ import numpy as np
 
 from paduav_control.bridge.calibration import CalibrationError, ThrustCurve
 from paduav_control.bridge.modes import AUTOPILOTS, ModeError, set_mode_params
+from paduav_control.core import validation
+from paduav_control.core.validation import BOOL, FLOAT, INT, Key, STR
 
 PROFILES = ('actuator_controls', 'attitude_thrust', 'rates_thrust')
 SAFE_ACTIONS = ('stop_streaming', 'level_hover')
@@ -25,7 +27,11 @@ MIN_STREAM_RATE_HZ = 10.0
 
 
 class ConfigError(ValueError):
-    """The bridge configuration is malformed; the message names the key."""
+    """The bridge configuration is malformed; the message names the key.
+
+    Numbers, strings and booleans are checked by the parameter file's :class:`Key` (the same
+    messages: type, finite, range, choices with the nearest one).
+    """
 
 
 @dataclass
@@ -94,39 +100,24 @@ class BridgeConfig:
     subplanes: list = field(default_factory=list)
 
 
+def _checked(spec, tree, key, default, name):
+    """``tree[key]`` (or ``default``) checked by the schema :class:`Key` ``spec``."""
+    try:
+        return spec.check(tree.get(key, default), f'{name}.{key}')
+    except validation.ConfigError as exc:
+        raise ConfigError(str(exc)) from None
+
+
 def _num(tree, key, default, name, lo=None, hi=None, integer=False):
-    value = tree.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f'{name}.{key}: expected a number, got {value!r}')
-    if integer:
-        if int(value) != value:
-            raise ConfigError(f'{name}.{key}: expected an integer, got {value!r}')
-        value = int(value)
-    else:
-        value = float(value)
-    if not math.isfinite(value):
-        raise ConfigError(f'{name}.{key}: must be finite')
-    if lo is not None and value < lo:
-        raise ConfigError(f'{name}.{key}: must be >= {lo}, got {value!r}')
-    if hi is not None and value > hi:
-        raise ConfigError(f'{name}.{key}: must be <= {hi}, got {value!r}')
-    return value
+    return _checked(Key(INT if integer else FLOAT, low=lo, high=hi), tree, key, default, name)
 
 
 def _str(tree, key, default, name, choices=None):
-    value = tree.get(key, default)
-    if not isinstance(value, str):
-        raise ConfigError(f'{name}.{key}: expected a string, got {value!r}')
-    if choices is not None and value not in choices:
-        raise ConfigError(f'{name}.{key}: expected one of {choices}, got {value!r}')
-    return value
+    return _checked(Key(STR, choices=tuple(choices or ())), tree, key, default, name)
 
 
 def _bool(tree, key, default, name):
-    value = tree.get(key, default)
-    if not isinstance(value, bool):
-        raise ConfigError(f'{name}.{key}: expected true or false, got {value!r}')
-    return value
+    return _checked(Key(BOOL), tree, key, default, name)
 
 
 def load_signing_key(path):
