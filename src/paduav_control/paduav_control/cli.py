@@ -66,15 +66,22 @@ def positive_seconds(text):
     return value
 
 
-def seed(text):
-    """Argparse type: an integer seed in [0, 2^31 - 1]."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'expected an integer >= 0, got {text!r}')
-    if not 0 <= value <= 2 ** 31 - 1:
-        raise argparse.ArgumentTypeError(f'must be in [0, 2147483647], got {text}')
-    return value
+def integer_in(low, high, name):
+    """Argparse type: an integer in ``[low, high]`` (``name``: how argparse calls it)."""
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'expected an integer >= {low}, got {text!r}')
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f'must be in [{low}, {high}], got {text}')
+        return value
+    parse.__name__ = name
+    return parse
+
+
+#: Argparse type: an integer seed in [0, 2^31 - 1].
+seed = integer_in(0, 2 ** 31 - 1, 'seed')
 
 
 BRIDGE_PROFILES = ('attitude_thrust', 'rates_thrust', 'actuator_controls')

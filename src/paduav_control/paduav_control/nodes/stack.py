@@ -40,7 +40,6 @@ Exit code (``paduav_control.cli``): 0 done, 2 a user error (one line, nothing st
 run diverged, 4 aborted after command timeouts, 5 another process died, 130 on Ctrl-C.
 """
 
-import argparse
 import os
 import signal
 import subprocess
@@ -89,7 +88,7 @@ def build_parser():
                     help='default: recording.storage of the configuration')
     ap.add_argument('--from-bag', default=None, metavar='BAG',
                     help='only make trajectory.csv, summary.json and plots from a bag')
-    ap.add_argument('--domain-id', type=_domain_id, default=None,
+    ap.add_argument('--domain-id', type=cli.integer_in(0, 232, 'domain_id'), default=None,
                     help='ROS_DOMAIN_ID for the run')
     ap.add_argument('--command-timeout', type=cli.positive_seconds, default=None,
                     help='lockstep: wall seconds to wait for a command [s] '
@@ -98,16 +97,6 @@ def build_parser():
                     help='one argument for after --ros-args (repeatable), e.g. '
                          '--ros-arg=-p --ros-arg=gains.k_p:=1.5')
     return ap
-
-
-def _domain_id(text):
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'expected an integer, got {text!r}')
-    if not 0 <= value <= 232:
-        raise argparse.ArgumentTypeError(f'must be in [0, 232], got {text}')
-    return value
 
 
 def _config_path(path):
