@@ -66,15 +66,57 @@ def positive_seconds(text):
     return value
 
 
-def seed(text):
-    """Argparse type: an integer seed in [0, 2^31 - 1]."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'expected an integer >= 0, got {text!r}')
-    if not 0 <= value <= 2 ** 31 - 1:
-        raise argparse.ArgumentTypeError(f'must be in [0, 2147483647], got {text}')
-    return value
+def integer_in(low, high, name):
+    """Argparse type: an integer in ``[low, high]`` (``name``: how argparse calls it)."""
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'expected an integer >= {low}, got {text!r}')
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f'must be in [{low}, {high}], got {text}')
+        return value
+    parse.__name__ = name
+    return parse
+
+
+#: Argparse type: an integer seed in [0, 2^31 - 1].
+seed = integer_in(0, 2 ** 31 - 1, 'seed')
+
+
+BRIDGE_PROFILES = ('attitude_thrust', 'rates_thrust', 'actuator_controls')
+
+
+def add_run_arguments(ap, scenario_default=None, actuation=None, actuation_help='',
+                      tune_help='tune in config/autopilot.yaml'):
+    """Add the run arguments both runners share (``scenario`` headless and ``stack``).
+
+    ``--scenario`` (required unless ``scenario_default``), ``--controller``, ``--duration``,
+    ``--seed``, ``--ideal``, ``--config``, ``--out``, ``--no-plots``; with ``actuation`` (the
+    runner's name of the way through the bridge: ``autopilot`` or ``mavlink``) also
+    ``--actuation direct|<actuation>``, ``--profile`` (the bridge output profile) and
+    ``--tune``.
+    """
+    ap.add_argument('--scenario', required=scenario_default is None, default=scenario_default,
+                    help='name in config/scenarios or a path')
+    ap.add_argument('--controller', default=None, choices=('singularity_free', 'baseline'),
+                    help='default: nodes.controller of the configuration')
+    ap.add_argument('--duration', type=positive_seconds, default=None,
+                    help="simulated time [s] (default: the scenario's)")
+    ap.add_argument('--seed', type=seed, default=0)
+    ap.add_argument('--ideal', action='store_true',
+                    help='no noise, delays, disturbance or rotor lag')
+    ap.add_argument('--config', default=None,
+                    help='a (partial) parameter file merged over config/paduav.yaml')
+    ap.add_argument('--out', default=None,
+                    help='output directory (default: out/<scenario>-<controller>)')
+    ap.add_argument('--no-plots', action='store_true')
+    if actuation:
+        ap.add_argument('--actuation', default='direct', choices=('direct', actuation),
+                        help=actuation_help)
+        ap.add_argument('--profile', default='attitude_thrust', choices=BRIDGE_PROFILES,
+                        help=f'bridge output profile (with --actuation {actuation})')
+        ap.add_argument('--tune', default='stock', help=tune_help)
 
 
 def split_ros_args(argv):
