@@ -67,4 +67,4 @@
         companion_rate_feedback: true       # rates_thrust: the companion closes the attitude
         companion_k_attitude: [3.0, 6.5, 2.0]  # loop (1/s, as MC_ROLL_P, MC_PITCH_P, MC_YAW_P)
         companion_heading_alignment: true   # attitude_thrust: q_d in each autopilot's heading
-        companion_heading_tau: 1.0          # s
+                                            # (the bridge's heading_alignment: rotate)

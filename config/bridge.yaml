@@ -34,6 +34,13 @@
                                   # moves, then sim time; docs/sitl.md)
     vehicle_file: ''              # paduav.yaml for hover_thrust_n (default: next to this file,
                                   # else the installed config/paduav.yaml)
+    rate_feedback: false          # rates_thrust subplanes: omega_d + K log(R_s^T R_d), the
+                                  # companion's attitude loop on /paduav/odom and
+                                  # /paduav/joint_states (docs/deploy_path.md; without it the
+                                  # hinged vehicle loses the vertical). Needs both topics.
+    rate_feedback_k: [3.0, 6.5, 2.0]  # 1/s, K about subplane FLU x, y, z (the hinged tune's
+                                  # MC_ROLL_P, MC_PITCH_P, MC_YAW_P, config/autopilot.yaml)
+    rate_feedback_max_deg: [220.0, 220.0, 200.0]  # deg/s, clip (MC_*RATE_MAX)
     subplane1:
       url: udpin:0.0.0.0:14540    # udpin:HOST:PORT | udpout:HOST:PORT | tcp:HOST:PORT |
                                   # serial:/dev/ttyX[:BAUD]

@@ -6,8 +6,14 @@ runner), in a private ROS domain. Every assertion is on sim-time results and on 
 run (messages, modes in ``summary.json``), never on wall-clock speed.
 """
 
+import os
+import sys
+
 import pytest
-from stack_support import max_difference, read_outputs, require_ros, run_stack
+from stack_support import CONFIG, max_difference, read_outputs, require_ros, run_stack, WS
+
+sys.path.insert(0, os.path.join(WS, 'scripts'))
+import check_bounds  # noqa: E402 - scripts/check_bounds.py, the judge of issue 15
 
 DURATION = 6.0  # s of sim time: level hover and the start of the pitch ramp (2-10 s)
 # The bridge sends float32 fields (q, rates, thrust): the MAVLink chain rounds each setpoint at
@@ -17,9 +23,16 @@ DURATION = 6.0  # s of sim time: level hover and the start of the pitch ramp (2-
 # held setpoint (one step: 5 ms) is orders of magnitude larger.
 POSITION_TOL = 1e-4      # m
 ANGLE_TOL = 1e-3         # rad
+HEADING_POSITION_TOL = 2e-3   # m, with heading alignment (see the test)
+HEADING_ANGLE_TOL = 1e-2      # rad
 
 
-def _chain(scenario, duration, seed, profile, tune='stock'):
+# The judged commands (issue 15) shortened to the vertical's hold: the pitch ramp ends at 10 s.
+JUDGED_DURATION = 14.0
+DEFAULT_TUNE = 'hinged'   # stack --tune's default (nodes/stack.py)
+
+
+def _chain(scenario, duration, seed, profile, tune):
     from stack_support import FLOWN
 
     from paduav_control.core.params import load_params
@@ -38,17 +51,8 @@ def _assert_engaged(summary, text):
         assert sub['armed'] and sub['protocol_mode'] == 'OFFBOARD', sub
 
 
-@pytest.mark.parametrize('profile', ['attitude_thrust', 'rates_thrust'])
-def test_case1_through_mavlink_matches_the_in_process_chain(tmp_path, profile):
-    require_ros()
-    out = tmp_path / 'stack'
-    code, text = run_stack('--scenario', 'case1', '--duration', DURATION, '--seed', 2,
-                           '--actuation', 'mavlink', '--profile', profile, '--out', out,
-                           '--no-plots', timeout=900.0)
-    assert code == 0, text[-4000:]
-    summary, table = read_outputs(out)
-    _assert_engaged(summary, text)
-    steps = int(round(DURATION * 200))
+def _assert_every_step_flown(summary, duration):
+    steps = int(round(duration * 200))
     assert summary['control_steps'] == steps
     for sub in summary['subplanes']:
         # every step's setpoint reached the autopilot and was flown at its step
@@ -56,13 +60,69 @@ def test_case1_through_mavlink_matches_the_in_process_chain(tmp_path, profile):
         assert sub['failsafe_time_s'] == 0.0 and sub['failovers'] == 0, sub
     assert summary['stack_counters']['command_timeouts'] == 0, summary['stack_counters']
 
-    # GIVEN the same seed, WHEN the in-process chain flies the same profile, THEN every step
-    # agrees up to the float32 rounding of the MAVLink fields.
-    ref_summary, ref_table = _chain('case1', DURATION, 2, profile)
+
+@pytest.mark.parametrize('profile', ['attitude_thrust', 'rates_thrust'])
+@pytest.mark.parametrize('tune', [None, 'stock'])
+def test_case1_through_mavlink_matches_the_in_process_chain(tmp_path, profile, tune):
+    """The bridge over UDP flies what ``scenario --actuation autopilot`` flies, same tune.
+
+    ``tune`` None: no ``--tune``, the default (``hinged``) with the companion shaping in the
+    bridge (``rate_feedback`` for ``rates_thrust``, ``heading_alignment: rotate`` for
+    ``attitude_thrust``) and in the chain through the same code; ``stock``: none.
+    """
+    require_ros()
+    out = tmp_path / 'stack'
+    code, text = run_stack('--scenario', 'case1', '--duration', DURATION, '--seed', 2,
+                           '--actuation', 'mavlink', '--profile', profile, '--out', out,
+                           '--no-plots', *(('--tune', tune) if tune else ()), timeout=900.0)
+    assert code == 0, text[-4000:]
+    summary, table = read_outputs(out)
+    _assert_engaged(summary, text)
+    _assert_every_step_flown(summary, DURATION)
+    tune = tune or DEFAULT_TUNE
+    assert summary['tune'] == tune
+    shaped = tune == DEFAULT_TUNE
+    assert summary['companion_rate_feedback'] is (shaped and profile == 'rates_thrust')
+    assert summary['companion_heading_alignment'] is (shaped and profile == 'attitude_thrust')
+
+    # GIVEN the same seed, WHEN the in-process chain flies the same profile and tune, THEN
+    # every step agrees up to the float32 rounding of the MAVLink fields.
+    ref_summary, ref_table = _chain('case1', DURATION, 2, profile, tune)
+    assert ref_summary['companion_rate_feedback'] is summary['companion_rate_feedback']
+    position_tol, angle_tol = POSITION_TOL, ANGLE_TOL
+    if summary['companion_heading_alignment']:
+        # the heading estimate is one estimator fed at different instants: the bridge on each
+        # ATTITUDE_QUATERNION (50 Hz, whichever body odometry it holds then), the chain at
+        # each command (200 Hz); both converge on the same offsets
+        position_tol, angle_tol = HEADING_POSITION_TOL, HEADING_ANGLE_TOL
     worst_p, col = max_difference(table, ref_table, ('px', 'py', 'pz'))
-    assert worst_p < POSITION_TOL, f'{col} differs by {worst_p} m'
+    assert worst_p < position_tol, f'{col} differs by {worst_p} m'
     worst_a, col = max_difference(table, ref_table, ('qx', 'qy', 'qz', 'qw', 'beta1', 'beta2'))
-    assert worst_a < ANGLE_TOL, f'{col} differs by {worst_a}'
+    assert worst_a < angle_tol, f'{col} differs by {worst_a}'
+
+
+@pytest.mark.parametrize('profile', ['attitude_thrust', 'rates_thrust'])
+def test_judged_case1_commands_hold_the_bounds_through_the_bridge(tmp_path, profile):
+    """``stack --scenario case1 --actuation mavlink --profile P`` (no ``--tune``), shortened.
+
+    Flies the shipped ``config/paduav.yaml`` (as the judged command: no ``--config``) to 4 s
+    into the vertical hold; judged from ``trajectory.csv`` by ``scripts/check_bounds.py``:
+    final body-x error <= 5 deg, position error <= 0.5 m throughout, <= 0.2 m at the end.
+    """
+    require_ros()
+    out = tmp_path / 'stack'
+    code, text = run_stack('--config', CONFIG, '--scenario', 'case1', '--duration',
+                           JUDGED_DURATION, '--actuation', 'mavlink', '--profile', profile,
+                           '--out', out, '--no-plots', timeout=1800.0)
+    assert code == 0, text[-4000:]
+    summary, table = read_outputs(out)
+    _assert_engaged(summary, text)
+    _assert_every_step_flown(summary, JUDGED_DURATION)
+    assert summary['tune'] == DEFAULT_TUNE
+    assert table['t'][-1] == pytest.approx(JUDGED_DURATION - 0.005)
+    verdict = check_bounds.judge(os.path.join(out, 'trajectory.csv'))
+    assert verdict['pass'], verdict
+    assert abs(verdict['final_x_axis_error_deg'] - summary['final_x_axis_error_deg']) < 1e-6
 
 
 def test_subplane_autopilot_leaving_offboard_mid_flight_is_handled_by_the_pair_policy(

@@ -57,3 +57,41 @@ def test_covariance_round_trip(values):
         np.testing.assert_allclose(frames.covariance_between(c2, t), c, atol=1e-12)
         assert np.all(np.linalg.eigvalsh(c2) > 0.0)
         np.testing.assert_allclose(np.trace(c2), np.trace(c), rtol=1e-12)
+
+
+def test_odometry_round_trip_through_mavlink_bytes_with_full_covariances():
+    """ROS sample -> ODOMETRY fields -> packed MAVLink 2 -> parsed -> the sample (float32)."""
+    from pymavlink.dialects.v20 import common as mavlink2
+    rng = np.random.default_rng(7)
+    mav = mavlink2.MAVLink(None, srcSystem=3, srcComponent=1)
+    parser = mavlink2.MAVLink(None)
+    for _ in range(200):
+        p, v, w = rng.normal(0, 3, 3), rng.normal(0, 1, 3), rng.normal(0, 2, 3)
+        q = frames.quat_normalize(rng.normal(size=4))
+        A = rng.normal(size=(6, 6))
+        pose_cov, twist_cov = A @ A.T, np.diag(rng.uniform(0.01, 1.0, 6))
+        f = frames.odometry_fields(p, q, v, w, pose_cov, twist_cov)
+        buf = mav.odometry_encode(123, 1, 12, *map(float, f[0]), [float(c) for c in f[1]],
+                                  *map(float, f[2]), *map(float, f[3]),
+                                  [float(c) for c in f[4]], [float(c) for c in f[5]],
+                                  0, 3, 100).pack(mav)
+        msg = parser.decode(bytearray(buf))
+        back = frames.odometry_from_mavlink([msg.x, msg.y, msg.z], list(msg.q),
+                                            [msg.vx, msg.vy, msg.vz],
+                                            [msg.rollspeed, msg.pitchspeed, msg.yawspeed])
+        tol = dict(rtol=1e-5, atol=1e-5)       # float32 on the wire
+        np.testing.assert_allclose(back[0], p, **tol)
+        assert so3.quat_geodesic_error(back[1], q) < 1e-5
+        np.testing.assert_allclose(back[2], v, **tol)
+        np.testing.assert_allclose(back[3], w, **tol)
+        pc = frames.covariance_between(frames.covariance_from_urt(msg.pose_covariance),
+                                       frames.T_NED_ENU)
+        tc = frames.covariance_between(frames.covariance_from_urt(msg.velocity_covariance),
+                                       frames.T_FLU_FRD)
+        np.testing.assert_allclose(pc, pose_cov, **tol)
+        np.testing.assert_allclose(tc, twist_cov, **tol)
+
+
+def test_unknown_covariance_is_sent_as_nan_first():
+    f = frames.odometry_fields(np.zeros(3), [0.0, 0.0, 0.0, 1.0], np.zeros(3), np.zeros(3))
+    assert math.isnan(f[4][0]) and math.isnan(f[5][0]) and not np.any(f[4][1:])

@@ -8,12 +8,13 @@ import pytest
 pytest.importorskip('nav_msgs.msg')
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
-from paduav_control.nodes.mavlink_odometry import odometry_fields, odometry_message  # noqa: E402
+from paduav_control.bridge.frames import odometry_fields  # noqa: E402
+from paduav_control.nodes.mavlink_odometry import odometry_message  # noqa: E402
 
 
 def _wire(p, q, v, w, pose_var, twist_var, usec=1_235_000):
     mav = mavlink2.MAVLink(None, srcSystem=3, srcComponent=1)
-    f = odometry_fields(p, q, v, w, pose_var, twist_var)
+    f = odometry_fields(p, q, v, w, np.diag(pose_var), np.diag(twist_var))
     msg = mav.odometry_encode(usec, 1, 12, *map(float, f[0]), [float(c) for c in f[1]],
                               *map(float, f[2]), *map(float, f[3]), [float(c) for c in f[4]],
                               [float(c) for c in f[5]], 0, 3, 100)

@@ -43,7 +43,7 @@ PLANT_SPECS = schema_specs('nodes.plant') + schema_specs('nodes.controller',
     ParamSpec('nodes.plant.profile', 'attitude_thrust', 'mavlink: the bridge profile', '',
               choices=('attitude_thrust', 'rates_thrust', 'actuator_controls'),
               read_only=True),
-    ParamSpec('nodes.plant.tune', 'stock', 'mavlink: the tune of config/autopilot.yaml',
+    ParamSpec('nodes.plant.tune', 'hinged', 'mavlink: the tune of config/autopilot.yaml',
               read_only=True),
     ParamSpec('nodes.plant.sitl_port1', 14540, "mavlink: UDP port of the bridge's subplane 1 "
               'link (udpin on 127.0.0.1)', '', 1, 65535, read_only=True),

@@ -21,10 +21,11 @@ import socket
 import threading
 import time
 
+import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 from std_srvs.srv import Trigger
 
-from paduav_control.nodes.mavlink_odometry import odometry_fields
+from paduav_control.bridge.frames import odometry_fields
 from paduav_control.nodes.timing import stamp_to_ns, steady_clock
 from paduav_msgs.msg import BridgeStatus
 
@@ -230,7 +231,7 @@ class CentreOdometry:
         tl, ta = msg.twist.twist.linear, msg.twist.twist.angular
         p, q, v, w, pose_cov, vel_cov = odometry_fields(
             [pp.x, pp.y, pp.z], [po.x, po.y, po.z, po.w], [tl.x, tl.y, tl.z],
-            [ta.x, ta.y, ta.z], self.pose_var, self.twist_var)
+            [ta.x, ta.y, ta.z], np.diag(self.pose_var), np.diag(self.twist_var))
         self.mav.odometry_send(
             ns // 1000, mavlink2.MAV_FRAME_LOCAL_NED, mavlink2.MAV_FRAME_BODY_FRD,
             *[float(c) for c in p], [float(c) for c in q], *[float(c) for c in v],

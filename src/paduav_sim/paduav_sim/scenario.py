@@ -200,7 +200,6 @@ def run(scn, controller=None, params=None, duration=None, seed=0, ideal=False, o
     if actuation:   # the deploy chain instead of the direct path (paduav_sim.autopilot)
         from .autopilot.chain import make_actuation
         chain = make_actuation(world=world, seed=seed, **actuation)
-        ctrl = chain.controller(ctrl)
     apply, advance = chain.bind() if chain else (world.apply, world.advance)
     n_steps = int(round(duration / dt))
     rows = []
@@ -212,6 +211,8 @@ def run(scn, controller=None, params=None, duration=None, seed=0, ideal=False, o
     for _ in range(n_steps):
         t = world.t
         sample = world.sense()
+        if chain is not None:   # the companion computer reads the undelayed topics
+            chain.observe(sample)
         delays.push(sample)
         meas = delays.get(t)
         ref = traj.sample(t)
@@ -421,7 +422,8 @@ def build_parser():
     ap.add_argument('--profile', default='attitude_thrust',
                     choices=('attitude_thrust', 'rates_thrust', 'actuator_controls'),
                     help='bridge output profile (with --actuation autopilot)')
-    ap.add_argument('--tune', default='stock', help='tune in config/autopilot.yaml')
+    ap.add_argument('--tune', default='hinged', help='tune in config/autopilot.yaml (hinged: '
+                    'the hinged vehicle gains and companion shaping; stock: PX4 defaults)')
     ap.add_argument('--autopilot-config', default=None, help='autopilot.yaml')
     return ap
 

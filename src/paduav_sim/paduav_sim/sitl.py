@@ -238,7 +238,9 @@ class SitlAutopilots:
         """``summary.json`` additions: the chain's figures and the protocol's."""
         out = self.chain.summary()
         out['actuation'] = 'mavlink'
-        out['companion_rate_feedback'] = False   # not in the bridge (docs/sitl.md)
+        # the companion shaping is the bridge's here (its rate_feedback, heading_alignment:
+        # bridge_ros_args); the chain's own shaper and heading estimates are unused
+        out['heading_offset_estimates_deg'] = None
         out['injected_fault'] = None if self.fault is None else {
             'kind': self.fault[0], 'subplane': self.fault[1], 'at_s': self.fault_done}
         for i, (sim, sub) in enumerate(zip(self.sims, out['subplanes'])):
@@ -266,9 +268,11 @@ def bridge_ros_args(profile, tune, ports, host='127.0.0.1', autopilot_config=Non
     The airframe's normalisation, as the in-process chain uses it
     (:func:`paduav_sim.autopilot.chain.bridge_subplanes`: ``torque_max_nm`` = the mixer's
     full-scale torque, a linear thrust calibration up to 4 rotor maxima), the profile, the links
-    on ``host:ports``, ``setpoint_time: command_stamp`` (the lockstep key), the heading alignment
-    of the tune (``rotate`` when its companion heading alignment is on, else ``off``, as the
-    chain) and ``clock: lockstep`` (in the flight the bridge measures its timeouts in
+    on ``host:ports``, ``setpoint_time: command_stamp`` (the lockstep key), the companion shaping
+    of the tune as the chain applies it (``heading_alignment: rotate`` when its companion heading
+    alignment is on and the profile is ``attitude_thrust``, else ``off``; ``rate_feedback`` with
+    ``companion_k_attitude`` and the tune's rate limits for ``rates_thrust``) and
+    ``clock: lockstep`` (in the flight the bridge measures its timeouts in
     simulation time, as the autopilots do; the bridge's defaults stay as on the vehicle).
     """
     from .autopilot.chain import bridge_subplanes
@@ -280,7 +284,10 @@ def bridge_ros_args(profile, tune, ports, host='127.0.0.1', autopilot_config=Non
                            and profile == 'attitude_thrust') else 'off'
     args = ['-p', 'setpoint_time:=command_stamp', '-p', 'clock:=lockstep',
             '-p', f"heading_alignment:='{heading}'",
-            '-p', f'offboard_loss_timeout_s:={float(params.offboard.com_of_loss_t)!r}']
+            '-p', f'offboard_loss_timeout_s:={float(params.offboard.com_of_loss_t)!r}',
+            '-p', f'rate_feedback:={str(bool(tune_obj.companion_rate_feedback)).lower()}',
+            '-p', f'rate_feedback_k:={_param_list(tune_obj.companion_k_attitude)}',
+            '-p', f'rate_feedback_max:={_param_list(tune_obj.rate_max)}']
     for i, port in zip((1, 2), ports):
         pre = f'subplane{i}.'
         args += ['-p', f'{pre}url:=udpin:{host}:{int(port)}', '-p', f'{pre}autopilot:=px4',

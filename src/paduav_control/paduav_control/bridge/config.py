@@ -91,6 +91,10 @@ class BridgeConfig:
     max_heading_offset: float = math.radians(10.0)
     setpoint_time: str = 'clock'
     clock: str = 'steady'
+    rate_feedback: bool = False         # rates_thrust: companion attitude loop (bridge.companion)
+    rate_feedback_k: np.ndarray = field(default_factory=lambda: np.array([3.0, 6.5, 2.0]))
+    rate_feedback_max: np.ndarray = field(    # rad/s, clip of omega_d + K log(R_s^T R_d)
+        default_factory=lambda: np.radians([220.0, 220.0, 200.0]))
     subplanes: list = field(default_factory=list)
 
 
@@ -178,8 +182,22 @@ KNOWN_TOP_KEYS = {
     'command_retries', 'mode_confirm_timeout_s', 'max_off_axis', 'status_rate_hz', 'subplane1',
     'subplane2', 'config_file', 'use_sim_time', 'silence_timeout_s', 'attitude_rate_hz',
     'sys_status_rate_hz', 'failsafe_policy', 'offboard_loss_timeout_s', 'heading_alignment',
-    'max_heading_offset', 'vehicle_file', 'setpoint_time', 'clock',
+    'max_heading_offset', 'vehicle_file', 'setpoint_time', 'clock', 'rate_feedback',
+    'rate_feedback_k', 'rate_feedback_max',
 }
+
+
+def _vec3(tree, key, default, name, positive):
+    value = tree.get(key, default)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f'{name}.{key}: expected three numbers, got {value!r}') from exc
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)) or np.any(arr < 0.0) or (
+            positive and np.any(arr == 0.0)):
+        kind = 'positive' if positive else 'non-negative'
+        raise ConfigError(f'{name}.{key}: expected three {kind} numbers, got {value!r}')
+    return arr
 
 
 def _calibration(tree, name):
@@ -362,6 +380,10 @@ def config_from_tree(tree, base_dir=None):
                                 math.pi),
         setpoint_time=_str(tree, 'setpoint_time', 'clock', name, SETPOINT_TIMES),
         clock=_str(tree, 'clock', 'steady', name, CLOCKS),
+        rate_feedback=_bool(tree, 'rate_feedback', False, name),
+        rate_feedback_k=_vec3(tree, 'rate_feedback_k', [3.0, 6.5, 2.0], name, False),
+        rate_feedback_max=_vec3(tree, 'rate_feedback_max', np.radians([220.0, 220.0, 200.0]),
+                                name, True),
     )
     if cfg.silence_timeout_s < 3.0 / cfg.attitude_rate_hz:
         raise ConfigError(f'{name}.silence_timeout_s: must cover three ATTITUDE_QUATERNION '

@@ -217,6 +217,28 @@ def odometry_from_mavlink(p_ned, q_wxyz, v_frd, w_frd):
             vec_frd_to_flu(w_frd))
 
 
+def odometry_fields(p_enu, q_enu_flu, v_flu, w_flu, pose_cov=None, twist_cov=None):
+    """The ODOMETRY fields of a ROS odometry sample (the centre autopilot's side).
+
+    :func:`odometry_to_mavlink` plus the covariances: ``pose_cov`` (6, 6) of (position ENU,
+    rotation vector about world ENU) and ``twist_cov`` (6, 6) of (linear, angular velocity
+    body FLU), as nav_msgs/Odometry carries them, converted with :func:`covariance_between` and
+    packed as 21-float upper-right triangles; None is sent as unknown (NaN first element).
+
+    Returns
+    -------
+    (p_ned (3,), q (4,) FRD -> NED (w, x, y, z), v_frd (3,), w_frd (3,), pose_urt (21,),
+    twist_urt (21,)): the ``x y z``, ``q``, ``vx vy vz``, rates and covariance fields with
+    ``frame_id`` MAV_FRAME_LOCAL_NED and ``child_frame_id`` MAV_FRAME_BODY_FRD.
+    """
+    unknown = np.array([math.nan] + [0.0] * 20)
+
+    def urt(c, t):
+        return unknown if c is None else covariance_to_urt(covariance_between(c, t))
+    return odometry_to_mavlink(p_enu, q_enu_flu, v_flu, w_flu) + (
+        urt(pose_cov, T_NED_ENU), urt(twist_cov, T_FLU_FRD))
+
+
 def covariance_from_urt(urt):
     """ODOMETRY's 21-element upper-right triangle (row-major) -> symmetric (6, 6) matrix."""
     c = np.zeros((6, 6))

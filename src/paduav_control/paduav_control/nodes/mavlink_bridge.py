@@ -2,7 +2,10 @@
 
 Subscribes
     ``/paduav/subplane{1,2}/command`` (paduav_msgs/SubplaneCommand), ``/paduav/odom``
-    (nav_msgs/Odometry: body attitude, for the joint-angle estimate).
+    (nav_msgs/Odometry: body attitude, for the joint-angle and heading-offset estimates and
+    the rate feedback), with ``rate_feedback: true`` ``/paduav/joint_states``
+    (sensor_msgs/JointState: the measured beta1, beta2): each ``rates_thrust`` command is
+    shaped by :mod:`paduav_control.bridge.companion` with the measurement of its stamp.
 Publishes
     ``/paduav/subplane{i}/bridge_status`` (paduav_msgs/BridgeStatus),
     ``/paduav/subplane{i}/battery`` (sensor_msgs/BatteryState), ``/diagnostics``
@@ -26,16 +29,14 @@ Parameters
 
 All MAVLink work runs in the bridge's own I/O thread (``paduav_control.bridge``); timing is
 steady (wall) time whatever ``use_sim_time`` says: the autopilots run in real time.
-``main()`` spins the node with :class:`BridgeExecutor`: subscriptions and timers in one thread,
-the blocking services in worker threads.
+``main()`` spins the node with :class:`~paduav_control.nodes.bridge_runtime.BridgeExecutor`:
+subscriptions and timers in one thread, the blocking services in worker threads.
 """
 
-from concurrent.futures import ThreadPoolExecutor
 import math
 import os
 import sys
 import threading
-import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: I100
 from nav_msgs.msg import Odometry
@@ -43,63 +44,31 @@ import numpy as np
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import (
-    ConditionReachedException,
-    ExternalShutdownException,
-    ShutdownException,
-    SingleThreadedExecutor,
-    TimeoutException,
-)
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import BatteryState, JointState
 from std_srvs.srv import SetBool, Trigger
 
 from paduav_control.bridge.bridge import Bridge
+from paduav_control.bridge.companion import shaper_from_config
 from paduav_control.bridge.config import config_from_tree, ConfigError, KNOWN_TOP_KEYS
 from paduav_control.core.params import convert_degrees, read_parameter_tree
 from paduav_control.core.types import SubplaneCommand
+from paduav_control.nodes.bridge_runtime import (  # noqa: F401 - LockstepClock: tests, docs
+    _merge,
+    _nest,
+    BridgeExecutor,
+    default_bridge_config,
+    LockstepClock,
+)
+from paduav_control.nodes.conversions import joint_state_to_arrays
+from paduav_control.nodes.timing import stamp_to_ns
+from paduav_control.nodes.topics import TOPICS
+from paduav_control.nodes.validation import Rejected
 from paduav_msgs.msg import BridgeStatus, SubplaneCommand as SubplaneCommandMsg
 
 JOINT_NAMES = ('beta1', 'beta2')
-
-
-def default_bridge_config():
-    """Installed ``share/paduav_control/config/bridge.yaml``, or the repository's, or None."""
-    candidates = []
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        candidates.append(os.path.join(get_package_share_directory('paduav_control'), 'config',
-                                       'bridge.yaml'))
-    except Exception:  # noqa: BLE001 - not installed through colcon
-        pass
-    here = os.path.dirname(os.path.abspath(__file__))
-    for up in range(2, 6):
-        candidates.append(os.path.join(here, *(['..'] * up), 'config', 'bridge.yaml'))
-    for path in candidates:
-        if os.path.isfile(path):
-            return os.path.abspath(path)
-    return ''
-
-
-def _nest(flat):
-    tree = {}
-    for name, value in flat.items():
-        node = tree
-        parts = name.split('.')
-        for part in parts[:-1]:
-            node = node.setdefault(part, {})
-        node[parts[-1]] = value
-    return tree
-
-
-def _merge(dst, src):
-    for key, value in src.items():
-        if isinstance(value, dict) and isinstance(dst.get(key), dict):
-            _merge(dst[key], value)
-        else:
-            dst[key] = value
-    return dst
 
 
 def msg_to_command(msg, subplane):
@@ -114,41 +83,6 @@ def msg_to_command(msg, subplane):
         q_d=np.array([q.x, q.y, q.z, q.w]), omega_d=np.array([w.x, w.y, w.z]),
         saturated=bool(msg.saturated),
         t=msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
-
-
-class LockstepClock:
-    """The bridge's clock [s] against a simulation in lockstep (``clock: lockstep``).
-
-    The wall (steady) clock until the simulation time of ``ros_clock`` (``use_sim_time``)
-    first moves past the first value it had (before the flight: links, parameters, arming and
-    offboard entry in real time); from then on the simulation time plus a fixed offset, so
-    that the clock is continuous and every supervision timeout, stream period and command
-    staleness of the flight is measured in simulation time, as the simulated autopilots
-    measure theirs: a simulation that pauses (the plant waiting for its commands) pauses the
-    bridge too. A late ``/clock`` (a step published again) never moves it back.
-    """
-
-    def __init__(self, ros_clock, steady=time.monotonic):
-        self.ros_clock = ros_clock
-        self.steady = steady
-        self.offset = None
-        self.t_first = None
-        self.value = -math.inf
-        self._lock = threading.Lock()
-
-    def __call__(self):
-        t_sim = self.ros_clock.now().nanoseconds * 1e-9
-        with self._lock:
-            if self.offset is None:
-                wall = self.steady()
-                if self.t_first is None:
-                    self.t_first = t_sim
-                if t_sim <= self.t_first:
-                    self.value = max(self.value, wall)
-                    return self.value
-                self.offset = max(self.value, wall) - t_sim
-            self.value = max(self.value, self.offset + t_sim)
-            return self.value
 
 
 class MavlinkBridgeNode(Node):
@@ -183,8 +117,14 @@ class MavlinkBridgeNode(Node):
                 BridgeStatus, f'/paduav/subplane{i}/bridge_status', qos)
             self.battery_pubs[i] = self.create_publisher(
                 BatteryState, f'/paduav/subplane{i}/battery', qos)
-        self.create_subscription(Odometry, '/paduav/odom', self._on_odom, qos,
+        self.create_subscription(Odometry, TOPICS['odom'], self._on_odom, qos,
                                  callback_group=data_group)
+        # rate_feedback (bridge.companion): the commands of rates_thrust subplanes are shaped
+        # with the odometry and joint angles of their stamp
+        self.shaper = shaper_from_config(self.cfg)
+        if self.shaper.active:
+            self.create_subscription(JointState, TOPICS['joint_states'], self._on_joints, qos,
+                                     callback_group=data_group)
         self.joint_pub = self.create_publisher(JointState, '/paduav/bridge/joint_states', qos)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', qos)
         for name, fn in (('~/arm', self.bridge.arm), ('~/disarm', self.bridge.disarm),
@@ -250,14 +190,29 @@ class MavlinkBridgeNode(Node):
                                    throttle_duration_sec=1.0)
             return
         self._command_stamp[i] = cmd.t
-        reason = self.bridge.link(i).submit_command(cmd, self._now())
-        if reason is not None:
-            self.get_logger().warn(f'subplane {i}: command rejected: {reason}',
-                                   throttle_duration_sec=1.0)
+        self._submit(self.shaper.command(i, stamp_to_ns(msg.header.stamp), cmd))
+
+    def _submit(self, commands):
+        """Hand the (shaped) commands that may go out now to their links."""
+        for i, cmd in commands:
+            reason = self.bridge.link(i).submit_command(cmd, self._now())
+            if reason is not None:
+                self.get_logger().warn(f'subplane {i}: command rejected: {reason}',
+                                       throttle_duration_sec=1.0)
 
     def _on_odom(self, msg):
         q = msg.pose.pose.orientation
-        self.bridge.set_body_attitude([q.x, q.y, q.z, q.w], self._now())
+        q = [q.x, q.y, q.z, q.w]
+        if self.bridge.set_body_attitude(q, self._now()):
+            self._submit(self.shaper.attitude(stamp_to_ns(msg.header.stamp), q))
+
+    def _on_joints(self, msg):
+        try:
+            ns, beta, _ = joint_state_to_arrays(msg)
+        except Rejected as exc:
+            self.get_logger().warn(f'joint_states rejected: {exc}', throttle_duration_sec=1.0)
+            return
+        self._submit(self.shaper.joints(ns, beta))
 
     def _on_trigger(self, fn, name, response):
         self.get_logger().info(f'{name} requested')
@@ -399,6 +354,9 @@ class MavlinkBridgeNode(Node):
                 'heading_offset_deg': f'{math.degrees(st.heading_offset):.2f}',
                 'heading_known': st.heading_known, 'autopilot_ok': st.autopilot_ok,
                 'rx_bad_signature': st.rx_bad_signature, 'clock_problem': st.clock_problem,
+                'rate_feedback': i in self.shaper.subplanes,
+                'rate_feedback_held': self.shaper.held_total,
+                'rate_feedback_superseded': self.shaper.superseded,
             }
             values.update({f'param.{k}': v for k, v in st.params.items()})
             counts = {f'rx.{k}': v for k, v in st.rx_counts.items()}
@@ -415,60 +373,6 @@ class MavlinkBridgeNode(Node):
     def close(self):
         """Stop the bridge's I/O thread and close the links."""
         self.bridge.stop()
-
-
-class BridgeExecutor(SingleThreadedExecutor):
-    """One thread for the data path, worker threads for the blocking services.
-
-    Every callback (command and odometry subscriptions, status and diagnostics timers,
-    parameter services) runs in the spinning thread, as with a
-    :class:`~rclpy.executors.SingleThreadedExecutor`: no thread pool hand-off and no lock
-    contention per 250 Hz command. The callbacks of ``blocking_group`` (the node's
-    ``~/arm``, ``~/disarm``, ``~/set_offboard``, which wait up to seconds for the
-    autopilots) run in a pool of ``service_threads`` workers instead, so they never stall
-    the data path and a ``~/disarm`` is never queued behind a pending ``~/arm``.
-
-    Parameters
-    ----------
-    blocking_group : rclpy.callback_groups.CallbackGroup
-        The group whose callbacks may block (a ``ReentrantCallbackGroup``).
-    service_threads : int
-        Worker threads for those callbacks.
-    **kwargs
-        Passed to :class:`~rclpy.executors.SingleThreadedExecutor` (``context``).
-    """
-
-    def __init__(self, blocking_group, service_threads=3, **kwargs):
-        super().__init__(**kwargs)
-        self._blocking_group = blocking_group
-        self._pool = ThreadPoolExecutor(max_workers=service_threads,
-                                        thread_name_prefix='bridge-service')
-        self._pending = []
-
-    def _spin_once_impl(self, timeout_sec=None, wait_condition=lambda: False):
-        try:
-            handler, entity, _ = self.wait_for_ready_callbacks(timeout_sec, None,
-                                                               wait_condition)
-        except (ShutdownException, TimeoutException, ConditionReachedException):
-            pass
-        else:
-            if getattr(entity, 'callback_group', None) is self._blocking_group:
-                self._pool.submit(handler)
-                self._pending.append(handler)
-            else:
-                handler()
-                if handler.exception() is not None:
-                    raise handler.exception()
-        for task in self._pending[:]:
-            if task.done():
-                self._pending.remove(task)
-                task.result()   # raise any exception of a service callback here
-
-    def shutdown(self, timeout_sec=None):
-        """Shut the executor down, then its service workers (waits for running ones)."""
-        ok = super().shutdown(timeout_sec)
-        self._pool.shutdown(wait=True)
-        return ok
 
 
 HELP = """usage: ros2 run paduav_control mavlink_bridge [--ros-args -p config_file:=PATH ...]

@@ -116,18 +116,6 @@ def odometry_message(msg):
     return out
 
 
-def odometry_fields(p_enu, q_enu_flu, v_flu, w_flu, pose_var, twist_var):
-    """ODOMETRY fields ``(x y z, q, vx vy vz, rates, pose_cov, vel_cov)`` of a ROS sample.
-
-    ``pose_var``, ``twist_var`` (6,) are the variances of (position, attitude) [m^2, rad^2]
-    and (linear, angular velocity) [(m/s)^2, (rad/s)^2], diagonal covariances in ROS frames.
-    """
-    p, q, v, w = frames.odometry_to_mavlink(p_enu, q_enu_flu, v_flu, w_flu)
-    pose = frames.covariance_between(np.diag(pose_var), frames.T_NED_ENU)
-    twist = frames.covariance_between(np.diag(twist_var), frames.T_FLU_FRD)
-    return (p, q, v, w, frames.covariance_to_urt(pose), frames.covariance_to_urt(twist))
-
-
 def main(args=None):
     """Run the node until shutdown."""
     return run_single(MavlinkOdometryNode, args)

@@ -111,7 +111,8 @@ def build_parser():
     ap.add_argument('--profile', default='attitude_thrust',
                     choices=('attitude_thrust', 'rates_thrust', 'actuator_controls'),
                     help='bridge output profile (with --actuation mavlink)')
-    ap.add_argument('--tune', default='stock', help='autopilot tune in config/autopilot.yaml')
+    ap.add_argument('--tune', default='hinged', help='autopilot tune in config/autopilot.yaml '
+                    '(hinged: gains and companion shaping for the hinged vehicle; stock: PX4)')
     ap.add_argument('--ros-arg', action='append', default=[], metavar='ARG',
                     help='one argument for after --ros-args (repeatable), e.g. '
                          '--ros-arg=-p --ros-arg=gains.k_p:=1.5')

@@ -30,10 +30,11 @@ import numpy as np
 
 from paduav_control.bridge import frames, setpoint as bridge_setpoint
 from paduav_control.bridge.calibration import ThrustCurve
+from paduav_control.bridge.companion import CompanionShaper, RateAttitudeFeedback
 from paduav_control.bridge.config import load_config, PROFILES, SubplaneConfig
+from paduav_control.bridge.heading import HeadingOffset
 from paduav_control.core import so3
 
-from .companion import HeadingAlignment, RateAttitudeFeedback, subplane_rotation
 from .flight_controller import SubplaneFlightController
 from .params import load_autopilot_params
 
@@ -89,11 +90,11 @@ class AutopilotActuation:
                     for i, s in ((1, seqs[0]), (2, seqs[1]))]
         self.h = world.h
         self.tune = tune_obj
-        self.rate_feedback = (RateAttitudeFeedback(tune_obj.companion_k_attitude,
-                                                   tune_obj.rate_max)
-                              if tune_obj.companion_rate_feedback and profile == 'rates_thrust'
-                              else None)
-        self.headings = ([HeadingAlignment(tune_obj.companion_heading_tau) for _ in range(2)]
+        # the companion computer's shaping, the bridge's own code (docs/deploy_path.md)
+        self.shaper = CompanionShaper(
+            RateAttitudeFeedback(tune_obj.companion_k_attitude, tune_obj.rate_max)
+            if tune_obj.companion_rate_feedback and profile == 'rates_thrust' else None)
+        self.headings = ([HeadingOffset() for _ in range(2)]
                          if tune_obj.companion_heading_alignment and profile == 'attitude_thrust'
                          else None)
         self.measured = None
@@ -107,54 +108,53 @@ class AutopilotActuation:
         """``(apply, advance)``: the two calls the runner makes instead of the world's."""
         return self.command, self.advance
 
-    def controller(self, ctrl):
-        """``ctrl`` wrapped so that the chain sees the measurement the commands came from.
+    def observe(self, sample):
+        """The step's undelayed measurement (``SimWorld.sense()``, stamped now).
 
-        The companion-side designs (:mod:`paduav_sim.autopilot.companion`) shape each command
-        with the body odometry and joint angles the controller used, as the companion computer
-        would with ``/paduav/odom`` and the joint states.
+        What the companion computer reads on ``/paduav/odom`` and ``/paduav/joint_states``
+        (the lockstep plant publishes the same sample): the body attitude and joint angles of
+        :class:`~paduav_control.bridge.companion.CompanionShaper` and the body attitude of the
+        heading-offset estimate, as in ``mavlink_bridge``.
         """
-        chain = self
+        self.measured = sample
+        key = self._key()
+        self.shaper.attitude(key, sample.q)
+        self.shaper.joints(key, sample.beta)
 
-        class _Observed:
-            def __getattr__(self, name):
-                return getattr(ctrl, name)
+    def _key(self):
+        return int(round(self.world.t * 1e9))
 
-            def update(self, state, ref, dt):
-                chain.measured = state
-                return ctrl.update(state, ref, dt)
+    def _heading_offset(self, i):
+        """``bridge.encode``'s heading offset of subplane ``i`` [rad] (0 without alignment).
 
-        return _Observed()
-
-    def _shape(self, i, cmd):
-        """The companion's transformation of subplane ``i``'s command (or the command)."""
-        meas = self.measured
-        if meas is None:
-            return cmd
-        beta = float(meas.beta[i])
-        if self.rate_feedback is not None:
-            return self.rate_feedback.shape(cmd, meas.q, beta)
-        if self.headings is not None:
-            q_est = self.fcs[i].q_est
-            if q_est is not None:
-                R_ap = so3.quat_to_matrix(frames.quat_ned_frd_to_enu_flu(q_est))
-                self.headings[i].observe(R_ap, subplane_rotation(meas.q, beta),
-                                         self.world.control_period)
-            return self.headings[i].shape(cmd)
-        return cmd
+        The bridge's estimator (:class:`~paduav_control.bridge.heading.HeadingOffset`) fed with
+        the autopilot's attitude estimate and the body odometry, as on ATTITUDE_QUATERNION.
+        """
+        if self.headings is None or self.measured is None:
+            return 0.0
+        q_est = self.fcs[i].q_est
+        if q_est is not None:
+            self.headings[i].update(self.measured.q, frames.quat_ned_frd_to_enu_flu(q_est),
+                                    self.world.t)
+        h = self.headings[i]
+        return h.offset if h.samples else 0.0
 
     def command(self, cmd1, cmd2):
         """The controller's commands for the coming control period, through the bridge."""
         t = self.world.t
         self.commands += 1
-        for i, (fc, cfg, cmd) in enumerate(zip(self.fcs, self.cfgs, (cmd1, cmd2))):
-            cmd = self._shape(i, cmd)
+        shaped = dict(self.shaper.command(1, self._key(), cmd1) +
+                      self.shaper.command(2, self._key(), cmd2))
+        for i, (fc, cfg) in enumerate(zip(self.fcs, self.cfgs)):
+            if i + 1 not in shaped:   # no measurement at all yet: nothing sent
+                continue
+            cmd = shaped[i + 1]
             reason = bridge_setpoint.validate(cmd, cfg)
             if reason is not None:
                 self.rejected[i] += 1
                 self.reject_reasons[i] = reason
                 continue
-            sp = bridge_setpoint.encode(cmd, cfg)
+            sp = bridge_setpoint.encode(cmd, cfg, self._heading_offset(i))
             self.bridge_saturated[i] += int(sp.saturated)
             if not self._started:   # start airborne: rotors spun up to the first thrust
                 fc.reset(t, rotor_thrust=min(max(float(cmd.thrust), 0.0),
@@ -203,10 +203,10 @@ class AutopilotActuation:
             'autopilot_config': self.params.source,
             'bridge_torque_max_nm': [float(x) for x in self.cfgs[0].torque_max_nm],
             'bridge_thrust_max_n': self.cfgs[0].thrust_curve.thrust_max,
-            'companion_rate_feedback': self.rate_feedback is not None,
+            'companion_rate_feedback': self.shaper.active,
             'companion_heading_alignment': self.headings is not None,
             'heading_offset_estimates_deg': (None if self.headings is None else
-                                             [None if h.psi is None else math.degrees(h.psi)
+                                             [math.degrees(h.offset) if h.samples else None
                                               for h in self.headings]),
             'torque_saturation_pct': max(s['torque_saturation_pct'] for s in subs),
             'motor_saturation_pct': max(s['motor_saturation_pct'] for s in subs),

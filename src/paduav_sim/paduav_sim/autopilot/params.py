@@ -77,12 +77,12 @@ class Tune:
     rate_int_lim: np.ndarray = field(default_factory=lambda: np.full(3, 0.3))
     yaw_torque_cutoff_hz: float = 2.0   # Hz, 0 disables
     airmode: int = 0                    # 0 disabled, 1 roll/pitch, 2 roll/pitch/yaw
-    # companion-computer side (paduav_sim.autopilot.companion), not autopilot parameters
+    # companion-computer side (paduav_control.bridge.companion and .heading, the bridge's
+    # rate_feedback and heading_alignment), not autopilot parameters
     companion_rate_feedback: bool = False      # rates_thrust: omega_d + K log(R_s^T R_d)
     companion_k_attitude: np.ndarray = field(
         default_factory=lambda: np.array([6.5, 6.5, 2.8]))  # 1/s, subplane FLU x, y, z
     companion_heading_alignment: bool = False  # attitude_thrust: q_d into each heading frame
-    companion_heading_tau: float = 1.0         # s, low-pass of the heading-offset estimate
 
     @property
     def attitude_p(self):
