@@ -275,3 +275,102 @@ def test_node_reports_a_mode_change_at_once_and_acts_on_the_other():
             sim.stop()
     assert proc.returncode == 0, out
     assert 'ERROR mode_left' in out, out[-2000:]
+
+
+def test_node_rate_feedback_shapes_rates_thrust_with_the_measurement_of_the_stamp():
+    """``rate_feedback: true``: subplane 1 (``rates_thrust``) gets omega_d + K log(R_s^T R_d).
+
+    Body level facing east, beta1 = 0.2 rad measured (``/paduav/joint_states``), q_d = the
+    identity: R_s^T R_d = Ry(-0.2), so omega_sp = omega_d + K (0, -0.2, 0) FLU, on the wire
+    FRD (x, -y, -z). Each step's odometry, joint states and commands share a stamp and are
+    published commands first: the bridge holds a command until its measurement has been read.
+    Subplane 2 (``attitude_thrust``) is not shaped.
+    """
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+
+    from paduav_msgs.msg import BridgeStatus, SubplaneCommand
+
+    ports = [_free_udp_port(), _free_udp_port()]
+    env = dict(os.environ)
+    env['PYTHONPATH'] = PKG_ROOT + os.pathsep + env.get('PYTHONPATH', '')
+    env.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 90 + 5))
+    cmd = [sys.executable, '-m', 'paduav_control.nodes.mavlink_bridge', '--ros-args',
+           '-p', f'subplane1.url:=udpin:127.0.0.1:{ports[0]}',
+           '-p', f'subplane2.url:=udpin:127.0.0.1:{ports[1]}',
+           '-p', 'subplane1.profile:=rates_thrust', '-p', 'rate_feedback:=true',
+           '-p', 'rate_feedback_k:=[3.0,6.5,2.0]']
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+    sims = []
+    rclpy.init(args=None, domain_id=int(env['ROS_DOMAIN_ID']))
+    node = rclpy.create_node('bridge_rate_feedback_test')
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    try:
+        sims = [SimAutopilot(f'udpout:127.0.0.1:{p}', sysid=i + 1).start()
+                for i, p in enumerate(ports)]
+        statuses = {}
+        node.create_subscription(BridgeStatus, '/paduav/subplane1/bridge_status',
+                                 lambda m: statuses.__setitem__(1, m), 10)
+        pubs = {i: node.create_publisher(SubplaneCommand, f'/paduav/subplane{i}/command', 10)
+                for i in (1, 2)}
+        odom_pub = node.create_publisher(Odometry, '/paduav/odom', 10)
+        joint_pub = node.create_publisher(JointState, '/paduav/joint_states', 10)
+        step = [0]
+
+        def spin(t):
+            end = time.monotonic() + t
+            while time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.01)
+
+        def publish_step():
+            step[0] += 1
+            sec, nsec = divmod(step[0] * 5_000_000, 1_000_000_000)
+            for i in (1, 2):
+                m = SubplaneCommand()
+                m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
+                m.subplane = i
+                m.thrust = 10.0
+                m.orientation_desired.w = 1.0
+                m.angular_velocity_desired.x = 0.1
+                pubs[i].publish(m)
+            o = Odometry()
+            o.header.stamp.sec, o.header.stamp.nanosec = sec, nsec
+            o.pose.pose.orientation.w = 1.0
+            odom_pub.publish(o)
+            js = JointState()
+            js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
+            js.name, js.position, js.velocity = ['beta1', 'beta2'], [0.2, -0.3], [0.0, 0.0]
+            joint_pub.publish(js)
+
+        end = time.monotonic() + 30.0
+        while time.monotonic() < end and not (1 in statuses and statuses[1].streaming):
+            publish_step()
+            spin(0.02)
+            assert proc.poll() is None, proc.stdout.read()
+        t0 = time.monotonic()
+        for _ in range(30):
+            publish_step()
+            spin(0.02)
+        got = sims[0].messages('SET_ATTITUDE_TARGET', t0)
+        assert got, 'no setpoints at subplane 1'
+        for m in got:
+            assert m.type_mask == 128
+            np.testing.assert_allclose([m.body_roll_rate, m.body_pitch_rate, m.body_yaw_rate],
+                                       [0.1, 6.5 * 0.2, 0.0], atol=1e-6)
+        other = sims[1].messages('SET_ATTITUDE_TARGET', t0)
+        assert other and all(m.type_mask == 7 for m in other)   # attitude_thrust, unshaped
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        proc.send_signal(signal.SIGINT)
+        try:
+            out, _ = proc.communicate(timeout=15.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, _ = proc.communicate()
+        for sim in sims:
+            sim.stop()
+    assert proc.returncode == 0, out

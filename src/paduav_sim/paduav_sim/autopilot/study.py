@@ -3,7 +3,7 @@
 Usage::
 
     python3 -m paduav_sim.autopilot.study --out out/deploy_path [--jobs 2] [--duration S]
-        [--cases case1 case2] [--profiles ...] [--tunes stock hinged]
+        [--cases case1 case2] [--profiles ...] [--tunes stock hinged] [--config FILE]
 
 Each run is ``scenario.run(..., actuation={'kind': 'autopilot', ...})`` (seed 0, paper
 conditions); ``results.json`` keeps every summary and ``results.md`` the table of
@@ -35,16 +35,21 @@ def holds(summary):
     return all(summary.get(k) is not None and summary[k] <= v for k, v in BOUNDS.items())
 
 
-def run_one(case, profile, tune, duration=None, seed=0, out_dir=None):
-    """One run; returns its summary (``profile`` 'direct' runs today's path)."""
+def run_one(case, profile, tune, duration=None, seed=0, out_dir=None, config=None):
+    """One run; returns its summary (``profile`` 'direct' runs today's path).
+
+    ``config``: a (partial) parameter file over ``config/paduav.yaml`` (None: the shipped file).
+    """
     import warnings
 
+    from paduav_control.core.params import load_params
     from paduav_sim import scenario
     warnings.simplefilter('ignore', RuntimeWarning)
     scn = scenario.load_scenario(case)
     act = None if profile == 'direct' else {'kind': 'autopilot', 'profile': profile,
                                             'tune': tune}
-    summary, _ = scenario.run(scn, duration=duration, seed=seed, plots=False, actuation=act,
+    summary, _ = scenario.run(scn, params=load_params(config) if config else None,
+                              duration=duration, seed=seed, plots=False, actuation=act,
                               out_dir=out_dir)
     summary['holds'] = holds(summary)
     return summary
@@ -89,6 +94,8 @@ def main(argv=None):
     ap.add_argument('--tunes', nargs='+', default=['stock', 'hinged'])
     ap.add_argument('--duration', type=float, default=None)
     ap.add_argument('--jobs', type=int, default=2)
+    ap.add_argument('--config', default=None,
+                    help='parameter file over config/paduav.yaml (the docs: the paper profile)')
     ap.add_argument('--trajectories', action='store_true',
                     help="also write each run's trajectory.csv and summary.json")
     args = ap.parse_args(argv)
@@ -97,7 +104,7 @@ def main(argv=None):
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         futs = [pool.submit(run_one, c, p, t, args.duration, 0,
                             os.path.join(args.out, f'{c}_{p}_{t}') if args.trajectories
-                            else None) for c, p, t in runs]
+                            else None, args.config) for c, p, t in runs]
         results = [f.result() for f in futs]
     with open(os.path.join(args.out, 'results.json'), 'w', encoding='utf-8') as stream:
         json.dump(results, stream, indent=1, default=str)
