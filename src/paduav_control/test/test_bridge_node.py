@@ -32,6 +32,24 @@ def _free_udp_port():
     return port
 
 
+def _stop(node, proc, sims):
+    """Tear a node test down: the test node, the bridge process (SIGINT), the autopilots.
+
+    Returns the bridge's output.
+    """
+    node.destroy_node()
+    rclpy.try_shutdown()
+    proc.send_signal(signal.SIGINT)
+    try:
+        out, _ = proc.communicate(timeout=15.0)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+    for sim in sims:
+        sim.stop()
+    return out
+
+
 def test_node_process_streams_arms_and_reports():
     from diagnostic_msgs.msg import DiagnosticArray
     from nav_msgs.msg import Odometry
@@ -147,16 +165,7 @@ def test_node_process_streams_arms_and_reports():
         assert np.isfinite(float(next(kv.value for kv in diags[-1].status[0].values
                                       if kv.key == 'heartbeat_age_s')))
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-        proc.send_signal(signal.SIGINT)
-        try:
-            out, _ = proc.communicate(timeout=15.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            out, _ = proc.communicate()
-        for sim in sims:
-            sim.stop()
+        out = _stop(node, proc, sims)
     assert proc.returncode == 0, out
 
 
@@ -263,16 +272,7 @@ def test_node_reports_a_mode_change_at_once_and_acts_on_the_other():
         assert res.success, res.message
         assert not sims[0].armed and not sims[1].armed
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-        proc.send_signal(signal.SIGINT)
-        try:
-            out, _ = proc.communicate(timeout=15.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            out, _ = proc.communicate()
-        for sim in sims:
-            sim.stop()
+        out = _stop(node, proc, sims)
     assert proc.returncode == 0, out
     assert 'ERROR mode_left' in out, out[-2000:]
 
@@ -363,14 +363,5 @@ def test_node_rate_feedback_shapes_rates_thrust_with_the_measurement_of_the_stam
         other = sims[1].messages('SET_ATTITUDE_TARGET', t0)
         assert other and all(m.type_mask == 7 for m in other)   # attitude_thrust, unshaped
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-        proc.send_signal(signal.SIGINT)
-        try:
-            out, _ = proc.communicate(timeout=15.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            out, _ = proc.communicate()
-        for sim in sims:
-            sim.stop()
+        out = _stop(node, proc, sims)
     assert proc.returncode == 0, out
