@@ -4,6 +4,11 @@ Real processes: the node stack, the ``mavlink_bridge`` node and, in the plant pr
 simulated PX4 (``paduav_sim.sitl``) on UDP sockets of 127.0.0.1 (free ports picked by the
 runner), in a private ROS domain. Every assertion is on sim-time results and on events of the
 run (messages, modes in ``summary.json``), never on wall-clock speed.
+
+The judged commands of issue 15 (``--profile attitude_thrust`` / ``rates_thrust``, no
+``--tune``, the shipped configuration) are flown shortened and judged from ``trajectory.csv`` by
+``scripts/check_bounds.py``; the comparisons with the in-process chain fly the paper's
+controller (``stack_support.FLOWN``) with the default and the stock tune.
 """
 
 import os
@@ -23,8 +28,13 @@ DURATION = 6.0  # s of sim time: level hover and the start of the pitch ramp (2-
 # held setpoint (one step: 5 ms) is orders of magnitude larger.
 POSITION_TOL = 1e-4      # m
 ANGLE_TOL = 1e-3         # rad
-HEADING_POSITION_TOL = 2e-3   # m, with heading alignment (see the test)
-HEADING_ANGLE_TOL = 1e-2      # rad
+# With the default tune's rate feedback (rates_thrust) the runs agree as closely (measured
+# 1.6e-8 m, 8e-9 rad: the bridge shapes with the measurement of the command's stamp). With its
+# heading alignment (attitude_thrust) the one estimator is fed at other instants in the two
+# runners (see the test): measured 9.3e-5 m and 3.1e-4 in the quaternion after 6 s; the
+# tolerances are 10-15 times that.
+HEADING_POSITION_TOL = 1e-3   # m
+HEADING_ANGLE_TOL = 5e-3      # rad (quaternion components, joint angles)
 
 
 # The judged commands (issue 15) shortened to the vertical's hold: the pitch ramp ends at 10 s.
@@ -95,10 +105,13 @@ def test_case1_through_mavlink_matches_the_in_process_chain(tmp_path, profile, t
         # ATTITUDE_QUATERNION (50 Hz, whichever body odometry it holds then), the chain at
         # each command (200 Hz); both converge on the same offsets
         position_tol, angle_tol = HEADING_POSITION_TOL, HEADING_ANGLE_TOL
-    worst_p, col = max_difference(table, ref_table, ('px', 'py', 'pz'))
-    assert worst_p < position_tol, f'{col} differs by {worst_p} m'
-    worst_a, col = max_difference(table, ref_table, ('qx', 'qy', 'qz', 'qw', 'beta1', 'beta2'))
-    assert worst_a < angle_tol, f'{col} differs by {worst_a}'
+    worst_p, col_p = max_difference(table, ref_table, ('px', 'py', 'pz'))
+    worst_a, col_a = max_difference(table, ref_table, ('qx', 'qy', 'qz', 'qw', 'beta1',
+                                                       'beta2'))
+    print(f'{profile} {tune}: largest differences {worst_p:.3g} m ({col_p}), {worst_a:.3g} '
+          f'({col_a})')
+    assert worst_p < position_tol, f'{col_p} differs by {worst_p} m'
+    assert worst_a < angle_tol, f'{col_a} differs by {worst_a}'
 
 
 @pytest.mark.parametrize('profile', ['attitude_thrust', 'rates_thrust'])
