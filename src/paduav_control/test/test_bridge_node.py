@@ -290,12 +290,15 @@ def test_node_rate_feedback_shapes_rates_thrust_with_the_measurement_of_the_stam
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
 
+    from paduav_control.domain_lease import lease_domain
     from paduav_msgs.msg import BridgeStatus, SubplaneCommand
 
     ports = [_free_udp_port(), _free_udp_port()]
     env = dict(os.environ)
     env['PYTHONPATH'] = PKG_ROOT + os.pathsep + env.get('PYTHONPATH', '')
-    env.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 90 + 5))
+    # a domain of its own (exclusive lease): the values checked come from the topics
+    lease = lease_domain()
+    env['ROS_DOMAIN_ID'] = str(lease.domain_id)
     cmd = [sys.executable, '-m', 'paduav_control.nodes.mavlink_bridge', '--ros-args',
            '-p', f'subplane1.url:=udpin:127.0.0.1:{ports[0]}',
            '-p', f'subplane2.url:=udpin:127.0.0.1:{ports[1]}',
@@ -364,4 +367,5 @@ def test_node_rate_feedback_shapes_rates_thrust_with_the_measurement_of_the_stam
         assert other and all(m.type_mask == 7 for m in other)   # attitude_thrust, unshaped
     finally:
         out = _stop(node, proc, sims)
+        lease.release()
     assert proc.returncode == 0, out

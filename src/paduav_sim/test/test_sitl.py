@@ -128,7 +128,7 @@ def test_a_subplane_that_flies_nothing_is_not_waited_for(sitl):
 
 
 def test_lockstep_clock_is_wall_time_then_sim_time_and_never_goes_back():
-    from paduav_control.nodes.mavlink_bridge import LockstepClock
+    from paduav_control.nodes.bridge_runtime import LockstepClock
     sim = SimpleNamespace(ns=0)
     wall = SimpleNamespace(t=100.0)
     ros = SimpleNamespace(now=lambda: SimpleNamespace(nanoseconds=sim.ns))

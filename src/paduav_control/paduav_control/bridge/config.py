@@ -174,7 +174,7 @@ KNOWN_SUBPLANE_KEYS = {
 # (simulation: the lockstep plant keys each setpoint on its step, paduav_sim.sitl)
 SETPOINT_TIMES = ('clock', 'command_stamp')
 # the bridge's clock: steady (wall), or lockstep (a simulation in lockstep: the wall clock until
-# /clock starts moving, then the simulation time; mavlink_bridge.LockstepClock)
+# /clock starts moving, then the simulation time; nodes.bridge_runtime.LockstepClock)
 CLOCKS = ('steady', 'lockstep')
 KNOWN_TOP_KEYS = {
     'stream_rate_hz', 'send_on_arrival', 'max_send_rate_hz', 'heartbeat_rate_hz',

@@ -38,7 +38,8 @@ def default_bridge_config():
     return ''
 
 
-def _nest(flat):
+def nest_parameters(flat):
+    """``{'a.b': v}`` (ROS parameter names) -> ``{'a': {'b': v}}``."""
     tree = {}
     for name, value in flat.items():
         node = tree
@@ -49,10 +50,11 @@ def _nest(flat):
     return tree
 
 
-def _merge(dst, src):
+def merge_trees(dst, src):
+    """Merge the nested mapping ``src`` into ``dst`` (``src`` wins); returns ``dst``."""
     for key, value in src.items():
         if isinstance(value, dict) and isinstance(dst.get(key), dict):
-            _merge(dst[key], value)
+            merge_trees(dst[key], value)
         else:
             dst[key] = value
     return dst

@@ -55,12 +55,12 @@ from paduav_control.bridge.companion import shaper_from_config
 from paduav_control.bridge.config import config_from_tree, ConfigError, KNOWN_TOP_KEYS
 from paduav_control.core.params import convert_degrees, read_parameter_tree
 from paduav_control.core.types import SubplaneCommand
-from paduav_control.nodes.bridge_runtime import (  # noqa: F401 - LockstepClock: tests, docs
-    _merge,
-    _nest,
+from paduav_control.nodes.bridge_runtime import (
     BridgeExecutor,
     default_bridge_config,
     LockstepClock,
+    merge_trees,
+    nest_parameters,
 )
 from paduav_control.nodes.conversions import joint_state_to_arrays
 from paduav_control.nodes.timing import stamp_to_ns
@@ -163,11 +163,11 @@ class MavlinkBridgeNode(Node):
             tree = read_parameter_tree(path)
         flat = {name: p.value for name, p in self.get_parameters_by_prefix('').items()
                 if name not in ('config_file', 'use_sim_time')}
-        overrides = convert_degrees(_nest(flat))
+        overrides = convert_degrees(nest_parameters(flat))
         unknown = [k for k in overrides if k not in KNOWN_TOP_KEYS]
         for key in unknown:
             overrides.pop(key)   # e.g. vehicle.* from a shared /** parameter file
-        tree = _merge(tree, overrides)
+        tree = merge_trees(tree, overrides)
         tree.pop('config_file', None)
         tree.pop('use_sim_time', None)
         try:
