@@ -88,7 +88,8 @@ BRIDGE_PROFILES = ('attitude_thrust', 'rates_thrust', 'actuator_controls')
 
 
 def add_run_arguments(ap, scenario_default=None, actuation=None, actuation_help='',
-                      tune_help='tune in config/autopilot.yaml'):
+                      tune_help='tune in config/autopilot.yaml (hinged: the hinged vehicle '
+                                'gains and companion shaping; stock: PX4 defaults)'):
     """Add the run arguments both runners share (``scenario`` headless and ``stack``).
 
     ``--scenario`` (required unless ``scenario_default``), ``--controller``, ``--duration``,
@@ -116,7 +117,7 @@ def add_run_arguments(ap, scenario_default=None, actuation=None, actuation_help=
                         help=actuation_help)
         ap.add_argument('--profile', default='attitude_thrust', choices=BRIDGE_PROFILES,
                         help=f'bridge output profile (with --actuation {actuation})')
-        ap.add_argument('--tune', default='stock', help=tune_help)
+        ap.add_argument('--tune', default='hinged', help=tune_help)
 
 
 def split_ros_args(argv):

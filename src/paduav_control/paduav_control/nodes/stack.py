@@ -72,7 +72,7 @@ def build_parser():
     cli.add_run_arguments(
         ap, scenario_default='case1', actuation='mavlink', actuation_help='direct: the commands '
         'act on the plant; mavlink: through the mavlink_bridge node to two simulated PX4 over '
-        'UDP (paduav_sim.sitl)', tune_help='autopilot tune in config/autopilot.yaml')
+        'UDP (paduav_sim.sitl)')
     ap.add_argument('--mode', default=None, choices=('lockstep', 'realtime'),
                     help='default: nodes.plant.mode of the configuration')
     ap.add_argument('--layout', default=None, choices=LAYOUTS,
