@@ -32,7 +32,30 @@ def _free_udp_port():
     return port
 
 
-def _stop(node, proc, sims):
+def _start_bridge(ports, *params):
+    """Start the bridge node as a process on a leased ROS domain of its own; rclpy on it too.
+
+    ``params`` are ``name:=value`` overrides after the two subplane URLs. Returns
+    ``(process, lease)``; :func:`_stop` ends both.
+    """
+    from paduav_control.domain_lease import lease_domain
+
+    lease = lease_domain()   # exclusive: the values checked come from the topics
+    env = dict(os.environ)
+    env['PYTHONPATH'] = PKG_ROOT + os.pathsep + env.get('PYTHONPATH', '')
+    env['ROS_DOMAIN_ID'] = str(lease.domain_id)
+    cmd = [sys.executable, '-m', 'paduav_control.nodes.mavlink_bridge', '--ros-args',
+           '-p', f'subplane1.url:=udpin:127.0.0.1:{ports[0]}',
+           '-p', f'subplane2.url:=udpin:127.0.0.1:{ports[1]}']
+    for param in params:
+        cmd += ['-p', param]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+    rclpy.init(args=None, domain_id=lease.domain_id)
+    return proc, lease
+
+
+def _stop(node, proc, sims, lease):
     """Tear a node test down: the test node, the bridge process (SIGINT), the autopilots.
 
     Returns the bridge's output.
@@ -47,6 +70,7 @@ def _stop(node, proc, sims):
         out, _ = proc.communicate()
     for sim in sims:
         sim.stop()
+    lease.release()
     return out
 
 
@@ -60,21 +84,12 @@ def test_node_process_streams_arms_and_reports():
     from paduav_msgs.msg import BridgeStatus, SubplaneCommand
 
     ports = [_free_udp_port(), _free_udp_port()]
-    env = dict(os.environ)
-    env['PYTHONPATH'] = PKG_ROOT + os.pathsep + env.get('PYTHONPATH', '')
-    env.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 90 + 5))
-    cmd = [sys.executable, '-m', 'paduav_control.nodes.mavlink_bridge', '--ros-args',
-           '-p', f'subplane1.url:=udpin:127.0.0.1:{ports[0]}',
-           '-p', f'subplane2.url:=udpin:127.0.0.1:{ports[1]}',
-           '-p', 'subplane1.thrust_calibration.type:=linear',
-           '-p', 'subplane1.thrust_calibration.thrust_max_n:=40.0',
-           '-p', 'subplane2.thrust_calibration.type:=linear',
-           '-p', 'subplane2.thrust_calibration.thrust_max_n:=40.0',
-           '-p', 'ack_timeout_s:=0.3']
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True)
+    proc, lease = _start_bridge(ports, 'subplane1.thrust_calibration.type:=linear',
+                                'subplane1.thrust_calibration.thrust_max_n:=40.0',
+                                'subplane2.thrust_calibration.type:=linear',
+                                'subplane2.thrust_calibration.thrust_max_n:=40.0',
+                                'ack_timeout_s:=0.3')
     sims = []
-    rclpy.init(args=None, domain_id=int(env['ROS_DOMAIN_ID']))
     node = rclpy.create_node('bridge_node_test')
     ex = SingleThreadedExecutor()
     ex.add_node(node)
@@ -165,7 +180,7 @@ def test_node_process_streams_arms_and_reports():
         assert np.isfinite(float(next(kv.value for kv in diags[-1].status[0].values
                                       if kv.key == 'heartbeat_age_s')))
     finally:
-        out = _stop(node, proc, sims)
+        out = _stop(node, proc, sims, lease)
     assert proc.returncode == 0, out
 
 
@@ -183,16 +198,8 @@ def test_node_reports_a_mode_change_at_once_and_acts_on_the_other():
     from paduav_msgs.msg import BridgeStatus, SubplaneCommand
 
     ports = [_free_udp_port(), _free_udp_port()]
-    env = dict(os.environ)
-    env['PYTHONPATH'] = PKG_ROOT + os.pathsep + env.get('PYTHONPATH', '')
-    env.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 90 + 5))
-    cmd = [sys.executable, '-m', 'paduav_control.nodes.mavlink_bridge', '--ros-args',
-           '-p', f'subplane1.url:=udpin:127.0.0.1:{ports[0]}',
-           '-p', f'subplane2.url:=udpin:127.0.0.1:{ports[1]}', '-p', 'ack_timeout_s:=0.3']
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True)
+    proc, lease = _start_bridge(ports, 'ack_timeout_s:=0.3')
     sims = []
-    rclpy.init(args=None, domain_id=int(env['ROS_DOMAIN_ID']))
     node = rclpy.create_node('bridge_fault_test')
     ex = SingleThreadedExecutor()
     ex.add_node(node)
@@ -272,7 +279,7 @@ def test_node_reports_a_mode_change_at_once_and_acts_on_the_other():
         assert res.success, res.message
         assert not sims[0].armed and not sims[1].armed
     finally:
-        out = _stop(node, proc, sims)
+        out = _stop(node, proc, sims, lease)
     assert proc.returncode == 0, out
     assert 'ERROR mode_left' in out, out[-2000:]
 
@@ -290,24 +297,12 @@ def test_node_rate_feedback_shapes_rates_thrust_with_the_measurement_of_the_stam
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
 
-    from paduav_control.domain_lease import lease_domain
     from paduav_msgs.msg import BridgeStatus, SubplaneCommand
 
     ports = [_free_udp_port(), _free_udp_port()]
-    env = dict(os.environ)
-    env['PYTHONPATH'] = PKG_ROOT + os.pathsep + env.get('PYTHONPATH', '')
-    # a domain of its own (exclusive lease): the values checked come from the topics
-    lease = lease_domain()
-    env['ROS_DOMAIN_ID'] = str(lease.domain_id)
-    cmd = [sys.executable, '-m', 'paduav_control.nodes.mavlink_bridge', '--ros-args',
-           '-p', f'subplane1.url:=udpin:127.0.0.1:{ports[0]}',
-           '-p', f'subplane2.url:=udpin:127.0.0.1:{ports[1]}',
-           '-p', 'subplane1.profile:=rates_thrust', '-p', 'rate_feedback:=true',
-           '-p', 'rate_feedback_k:=[3.0,6.5,2.0]']
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True)
+    proc, lease = _start_bridge(ports, 'subplane1.profile:=rates_thrust', 'rate_feedback:=true',
+                                'rate_feedback_k:=[3.0,6.5,2.0]')
     sims = []
-    rclpy.init(args=None, domain_id=int(env['ROS_DOMAIN_ID']))
     node = rclpy.create_node('bridge_rate_feedback_test')
     ex = SingleThreadedExecutor()
     ex.add_node(node)
@@ -366,6 +361,5 @@ def test_node_rate_feedback_shapes_rates_thrust_with_the_measurement_of_the_stam
         other = sims[1].messages('SET_ATTITUDE_TARGET', t0)
         assert other and all(m.type_mask == 7 for m in other)   # attitude_thrust, unshaped
     finally:
-        out = _stop(node, proc, sims)
-        lease.release()
+        out = _stop(node, proc, sims, lease)
     assert proc.returncode == 0, out
