@@ -20,6 +20,9 @@ CONFIG = os.path.join(WS, 'config', 'paduav.yaml')
 # paper's controller (config/profiles/paper.yaml over paduav.yaml), the one the comparisons'
 # tolerances were set with. Every helper below uses it (stack_command, node_commands, headless).
 FLOWN = os.path.join(WS, 'config', 'profiles', 'paper.yaml')
+# The controller extensions beyond the paper on (integral, force management, thrust
+# projection): the hardware profile, flown by the equality cases of the extensions.
+HARDWARE = os.path.join(WS, 'config', 'profiles', 'hardware.yaml')
 
 # Columns compared between the node stack and the headless runner for the same seed.
 COMPARED = ('px', 'py', 'pz', 'qx', 'qy', 'qz', 'qw', 'beta1', 'beta2', 'T1', 'T2',
@@ -65,9 +68,9 @@ def private_env(**extra):
     return env
 
 
-def stack_command(*args):
-    """``python -m paduav_control.nodes.stack ARGS``."""
-    return [sys.executable, '-m', 'paduav_control.nodes.stack', '--config', FLOWN,
+def stack_command(*args, config=FLOWN):
+    """``python -m paduav_control.nodes.stack --config CONFIG ARGS``."""
+    return [sys.executable, '-m', 'paduav_control.nodes.stack', '--config', config,
             *[str(a) for a in args]]
 
 
@@ -129,8 +132,8 @@ class Proc:
             self.proc.wait(timeout=10)
 
 
-def run_stack(*args, timeout=300.0, env=None):
-    """Run ``stack`` to completion; returns (exit code, output).
+def run_stack(*args, timeout=300.0, env=None, config=FLOWN):
+    """Run ``stack --config CONFIG`` to completion; returns (exit code, output).
 
     The lockstep command timeout is raised to 10 s (wall) unless given, so that a loaded
     machine cannot turn a slow step into a reported timeout (the tests that want timeouts set
@@ -138,7 +141,7 @@ def run_stack(*args, timeout=300.0, env=None):
     """
     if '--command-timeout' not in [str(a) for a in args]:
         args = (*args, '--command-timeout', 10.0)
-    proc = Proc(stack_command(*args), env or private_env())
+    proc = Proc(stack_command(*args, config=config), env or private_env())
     try:
         code = proc.wait(timeout)
     finally:
@@ -146,11 +149,15 @@ def run_stack(*args, timeout=300.0, env=None):
     return code, proc.text
 
 
-def headless(scenario, duration, seed, out_dir=None, controller='singularity_free'):
-    """The headless runner in-process; returns (summary, table)."""
+def headless(scenario, duration, seed, out_dir=None, controller='singularity_free',
+             config=FLOWN, overrides=()):
+    """The headless runner in-process; returns (summary, table).
+
+    ``config`` over paduav.yaml, then ``overrides`` (``[(name, value)]``, as ``-p``).
+    """
     from paduav_control.core.params import load_params
     from paduav_sim import scenario as runner
-    return runner.run(runner.load_scenario(scenario), controller, load_params(FLOWN),
+    return runner.run(runner.load_scenario(scenario), controller, load_params(config, overrides),
                       duration=duration, seed=seed, out_dir=out_dir, plots=False)
 
 

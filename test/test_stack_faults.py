@@ -131,7 +131,7 @@ def _garbage(now_ns):
     from sensor_msgs.msg import JointState
 
     from paduav_control.nodes.timing import ns_to_stamp
-    from paduav_msgs.msg import AttitudeSetpoint, FlatReference, SubplaneCommand
+    from paduav_msgs.msg import AllocationStatus, AttitudeSetpoint, FlatReference, SubplaneCommand
     stamp = ns_to_stamp(now_ns)
     odom = Odometry()
     odom.header.stamp = stamp
@@ -158,11 +158,13 @@ def _garbage(now_ns):
     cmd_nan = SubplaneCommand(subplane=2, thrust=10.0)
     cmd_nan.header.stamp = stamp
     cmd_nan.torque.y = math.nan
-    return [('/paduav/odom', odom), ('/paduav/joint_states', joints_short),
-            ('/paduav/joint_states', joints_nan), ('/paduav/reference', ref),
-            ('/paduav/force_command', force), ('/paduav/attitude_setpoint', sp),
-            ('/paduav/subplane1/allocation', alloc), ('/paduav/subplane1/command', cmd_neg),
-            ('/paduav/subplane2/command', cmd_nan)]
+    status = AllocationStatus(attitude_error=math.nan)
+    status.header.stamp = stamp
+    return [('/paduav/allocation_status', status), ('/paduav/odom', odom),
+            ('/paduav/joint_states', joints_short), ('/paduav/joint_states', joints_nan),
+            ('/paduav/reference', ref), ('/paduav/force_command', force),
+            ('/paduav/attitude_setpoint', sp), ('/paduav/subplane1/allocation', alloc),
+            ('/paduav/subplane1/command', cmd_neg), ('/paduav/subplane2/command', cmd_nan)]
 
 
 def test_malformed_messages_are_rejected_counted_and_harmless(tmp_path):
@@ -200,7 +202,7 @@ def test_malformed_messages_are_rejected_counted_and_harmless(tmp_path):
         assert summary['stack_counters']['command2.rejected'] > 0
         checks = {
             '/position_controller': ('odom.rejected', 'reference.rejected',
-                                     'rejected.nonfinite'),
+                                     'allocation_status.rejected', 'rejected.nonfinite'),
             '/flatness_allocation': ('force_command.rejected', 'reference.rejected'),
             '/attitude_controller': ('attitude_setpoint.rejected', 'odom.rejected',
                                      'joint_states.rejected', 'rejected.size'),

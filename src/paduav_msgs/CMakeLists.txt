@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AttitudeSetpoint.msg"
   "msg/SubplaneCommand.msg"
   "msg/BridgeStatus.msg"
+  "msg/AllocationStatus.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

@@ -5,7 +5,8 @@
   <version>0.1.0</version>
   <description>
     Messages of the PADUAV control stack that common_interfaces lacks: the flat-output
-    reference, the attitude setpoint, the per-subplane command and the MAVLink bridge status.
+    reference, the attitude setpoint, the per-subplane command, the allocation status (the
+    position integral's anti-windup feedback) and the MAVLink bridge status.
   </description>
   <maintainer email="paduav-maintainers@example.org">PADUAV maintainers</maintainer>
   <license>BSD-3-Clause</license>

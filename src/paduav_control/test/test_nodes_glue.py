@@ -229,6 +229,21 @@ def test_wrench_with_inf_is_rejected():
         conversions.msg_to_wrench(msg)
 
 
+@pytest.mark.parametrize('field,value', [('attitude_error', math.nan), ('attitude_error', -0.1),
+                                         ('attitude_error', 3.2), ('force_scale', math.inf),
+                                         ('force_scale', 1.5)])
+def test_allocation_status_round_trip_and_rejection(field, value):
+    from paduav_control.core.types import AllocationStatus
+    from paduav_msgs.msg import AllocationStatus as StatusMsg
+    status = AllocationStatus(thrust_saturated=True, attitude_error=0.7, force_scale=0.4)
+    msg = conversions.status_to_msg(status, 123, StatusMsg)
+    ns, back = conversions.msg_to_status(msg)
+    assert ns == 123 and back == AllocationStatus(True, 0.7, 0.4, 123e-9)
+    setattr(msg, field, value)
+    with pytest.raises(validation.Rejected, match=f'allocation_status.{field}'):
+        conversions.msg_to_status(msg)
+
+
 def test_executor_argument_and_help_detection():
     assert executors.split_executor_arg(['x', '--executor', 'events', '--ros-args']) == \
         ('events', ['x', '--ros-args'])

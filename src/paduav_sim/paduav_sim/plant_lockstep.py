@@ -24,6 +24,7 @@ GRAPH = (
     (TOPICS['force_command'], 1, 2), (TOPICS['attitude_setpoint'], 1, 2),
     (TOPICS['allocation'].format(i=1), 1, 1), (TOPICS['allocation'].format(i=2), 1, 1),
     (TOPICS['command'].format(i=1), 1, 1), (TOPICS['command'].format(i=2), 1, 1),
+    (TOPICS['allocation_status'], 1, 1),
 )
 
 

@@ -26,8 +26,8 @@ import numpy as np
 from .allocation import AllocationMemory, BaselineAllocator, FlatnessAllocator
 from .attitude import AttitudeMemory, HybridAttitudeController, residual_inertia
 from .errors import all_finite, finite_float, floats, InvalidInput, NumericalError
+from .extensions import commanded_force, commanded_thrust, integral_hold
 from .filters import clip_abs
-from .force_management import attitude_error_angle, manage_force, project_thrust
 from .integral import IntegralMemory, PositionIntegral
 from .joint import JointTracker
 from .options import ControlOptions
@@ -278,18 +278,12 @@ class PaduavController:
         R = _quat_to_mat(q)
         tau, attmem = self.attitude.torque(R, omega, R0d, amem.omega_d,
                                            amem.omega_dot_d, self.att_memory)        # eq. 55
-        if o.force_management:                     # core.force_management (beyond the paper)
-            F0_cmd, _, att_err = manage_force(F0, R, R0d, o.force_taper_start,
-                                              o.force_taper_end, o.force_taper_min)
-        else:
-            F0_cmd = F0
-            att_err = attitude_error_angle(R, R0d) if self.integral.enabled else 0.0
+        # core.extensions (beyond the paper): force management, the error for the anti-windup
+        F0_cmd, _, att_err = commanded_force(o, F0, R, R0d, self.integral.enabled)
         tmem = self.thrust_memory or self.thrust.initial_memory(beta)
         split, tmem = self.thrust.allocate(F0_cmd[0], F0_cmd[2], tau, tmem, dt)  # Algorithm 1
-        thrusts = split.thrust
-        if o.thrust_projection:
-            thrusts = tuple([project_thrust(split.thrust[i], beta[i], split.beta_d[i])
-                             for i in (0, 1)])
+        thrusts = tuple([commanded_thrust(o, split.thrust[i], beta[i], split.beta_d[i])
+                         for i in (0, 1)])
         torques = []
         torque_sat = False
         for i in (0, 1):
@@ -310,7 +304,7 @@ class PaduavController:
         if self.integral.enabled:     # anti-windup: frozen while the force is not produced
             imem = self.integral.update(
                 imem, (p[0] - p_d[0], p[1] - p_d[1], p[2] - p_d[2]), dt,
-                hold=thrust_sat or att_err > o.integral_hold_error)
+                hold=integral_hold(o, thrust_sat, att_err))
         out = _StepOutput(cmds, attmem.jumps, thrust_sat, torque_sat, stamp, R0d, amem, F0,
                           float(ref.t), F, self.mass * self.allocator.gravity, tau, attmem.xi,
                           split)

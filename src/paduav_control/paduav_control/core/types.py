@@ -114,3 +114,21 @@ class SubplaneCommand:
     omega_d: np.ndarray = _vec(3)
     saturated: bool = False
     t: float = 0.0
+
+
+@dataclass
+class AllocationStatus:
+    """What the thrust allocation made of one step: the position integral's anti-windup input.
+
+    Attributes
+    ----------
+    thrust_saturated : True when a subplane thrust was clipped at T_max (Algorithm 1)
+    attitude_error : angle of R^T R_0,d [rad], in [0, pi] (R measured, R_0,d desired)
+    force_scale : the force management's taper s(e) [-], in [0, 1] (1 when it is off)
+    t : time [s]
+    """
+
+    thrust_saturated: bool = False
+    attitude_error: float = 0.0
+    force_scale: float = 1.0
+    t: float = 0.0

@@ -6,12 +6,21 @@ torque has no other consumer: the hybrid geometric attitude tracker (eqs. 24-29,
 singularity-free thrust allocation (eqs. 56-63,
 :class:`paduav_control.core.thrust_allocation.ThrustAllocator`).
 
+Between the two, force management (``control.force_management``, beyond the paper,
+:func:`paduav_control.core.extensions.commanded_force`): the body force Algorithm 1 receives is
+the setpoint's F0 projected onto the body x-z plane of the measured (delayed) attitude and
+tapered by the attitude error.
+
 Inputs: ``/paduav/attitude_setpoint`` (paduav_msgs/AttitudeSetpoint) and ``/paduav/odom``
 (nav_msgs/Odometry; q delayed by ``delays.attitude``, omega by ``delays.angular_velocity``).
 Outputs, stamped with the input stamp: ``/paduav/subplane{1,2}/allocation``
 (paduav_msgs/SubplaneCommand with thrust T_i, torque (tau_ix, 0, tau_iz), beta_i,d and its rate;
-the joint trackers fill tau_iy) and ``/paduav/body_wrench`` (geometry_msgs/WrenchStamped, frame
-``base_link``: force F0, torque tau_b,d; diagnostics).
+the joint trackers fill tau_iy), ``/paduav/allocation_status`` (paduav_msgs/AllocationStatus:
+thrust saturated, attitude error, force scale; the position integral's anti-windup) and
+``/paduav/body_wrench`` (geometry_msgs/WrenchStamped, frame ``base_link``: the force given to
+Algorithm 1, torque tau_b,d; diagnostics). When the plant repeats a step this node has not
+answered yet, it re-sends the status of the last step it answered (the position controller may
+be waiting for it: a lost message).
 """
 
 from geometry_msgs.msg import WrenchStamped
@@ -21,7 +30,8 @@ from sensor_msgs.msg import JointState
 
 from paduav_control.core import so3
 from paduav_control.core.errors import InvalidInput
-from paduav_control.core.types import SubplaneCommand
+from paduav_control.core.extensions import commanded_force
+from paduav_control.core.types import AllocationStatus, SubplaneCommand
 from paduav_control.nodes.base_node import PaduavNode
 from paduav_control.nodes.conversions import (
     BODY_FRAME,
@@ -29,6 +39,7 @@ from paduav_control.nodes.conversions import (
     joint_state_to_arrays,
     msg_to_setpoint,
     odom_to_state,
+    status_to_msg,
     wrench_to_msg,
 )
 from paduav_control.nodes.executors import run_single
@@ -37,6 +48,7 @@ from paduav_control.nodes.timing import DelayedSignal, ns_to_sec, StampSynchroni
 from paduav_control.nodes.topics import data_qos, TOPICS
 from paduav_control.nodes.validation import clip_symmetric
 from paduav_msgs.msg import (
+    AllocationStatus as AllocationStatusMsg,
     AttitudeSetpoint as AttitudeSetpointMsg,
     SubplaneCommand as SubplaneCommandMsg,
 )
@@ -45,6 +57,8 @@ SPECS = vehicle_specs() + gain_specs() + [
     delay_spec('attitude'), delay_spec('angular_velocity'),
     delay_spec('joint_angle'),   # the seed of the allocation continuity
     *schema_specs('nodes.thrust_method'),
+    *schema_specs('control.force_management', 'control.force_taper_start_deg',
+                  'control.force_taper_end_deg', 'control.force_taper_min'),
     # its period is the time step of the first step and of a step whose stamp does not advance
     *schema_specs('sim.control_rate_hz', read_only=True),
 ]
@@ -72,6 +86,8 @@ class AttitudeControllerNode(PaduavNode):
         self._rate = DelayedSignal(self.p('delays.angular_velocity'))
         self._beta = DelayedSignal(self.p('delays.joint_angle'))
         self._last_ns = None
+        self._odom_ns = None
+        self._status_msg = None   # the status of the last step answered (re-sent on a repeat)
         self._sync = StampSynchronizer(('setpoint', 'odom', 'joint_states'), self._fire,
                                        on_repeat=self.resend)
         qos = data_qos(self.p('nodes.qos_depth'))
@@ -79,6 +95,8 @@ class AttitudeControllerNode(PaduavNode):
                                             TOPICS['allocation'].format(i=i), qos)
                       for i in (1, 2)]
         self._wrench_pub = self.create_publisher(WrenchStamped, TOPICS['body_wrench'], qos)
+        self._status_pub = self.create_publisher(AllocationStatusMsg,
+                                                 TOPICS['allocation_status'], qos)
         self.create_subscription(AttitudeSetpointMsg, TOPICS['attitude_setpoint'],
                                  self._on_setpoint, qos)
         self.create_subscription(Odometry, TOPICS['odom'], self._on_odom, qos)
@@ -89,11 +107,24 @@ class AttitudeControllerNode(PaduavNode):
 
     def _build(self):
         chain = self.core_chain(thrust_method=self.p('nodes.thrust_method'))
+        self._options = chain.options
         self._ctrl = chain.attitude
         self._alloc = chain.thrust
         self._torque_max = [float(x) for x in chain.torque_max]
         self._att_memory = self._ctrl.initial_memory()
         self._alloc_memory = None  # seeded with the measured (delayed) beta on the first step
+
+    def validate_parameters(self, values):
+        """The taper's start below its end (``ControlOptions``'s cross-key rule), by name."""
+        names = ('control.force_taper_start_deg', 'control.force_taper_end_deg')
+        if not any(n in values for n in names):
+            return None
+        start, end = (values[n] if n in values else
+                      (self.p(n) if self.has_parameter(n) else None) for n in names)
+        if start is not None and end is not None and not start < end:
+            return (f'control.force_taper_start_deg must be below control.force_taper_end_deg, '
+                    f'got {start!r} >= {end!r}')
+        return None
 
     def _on_setpoint(self, msg):
         got = self.accept('attitude_setpoint', msg_to_setpoint, msg)
@@ -105,6 +136,12 @@ class AttitudeControllerNode(PaduavNode):
         if got is None:
             return
         ns, state = got
+        last = self._sync.last_fired
+        if ns == self._odom_ns and self._status_msg is not None and (last is None or ns > last):
+            # the plant repeats a step not answered yet: the status it may wait on, once more
+            self._status_pub.publish(self._status_msg)
+            self.count('allocation_status.resent')
+        self._odom_ns = ns
         self._att.push(ns, state.q)
         self._rate.push(ns, state.omega)
         self.offer(self._sync, 'odom', ns, None)
@@ -132,7 +169,11 @@ class AttitudeControllerNode(PaduavNode):
             alloc_memory = self._alloc.initial_memory(self._beta.get(ns)[1])
         try:
             tau_b, att_memory = self._ctrl.update(q, omega, sp, self._att_memory)
-            alloc, alloc_memory = self._alloc.update(sp.force_body, tau_b, alloc_memory, dt)
+            # beyond the paper: force management, and the error for the integral's anti-windup
+            force, scale, error = commanded_force(
+                self._options, sp.force_body, so3.quat_to_matrix_flat(tuple(q.tolist())),
+                so3.quat_to_matrix_flat(tuple(sp.q_d.tolist())))
+            alloc, alloc_memory = self._alloc.update(force, tau_b, alloc_memory, dt)
         except InvalidInput as exc:
             self.count('core_rejected')
             self.get_logger().warn(f'attitude controller: {exc}', throttle_duration_sec=1.0)
@@ -155,7 +196,11 @@ class AttitudeControllerNode(PaduavNode):
                 beta_d=float(alloc.beta_d[k]), beta_dot_d=float(alloc.beta_dot_d[k]),
                 q_d=q_i, omega_d=omega_i, saturated=bool(alloc.saturated_each[k]))
             self.send(ns, pub, command_to_msg(cmd, ns, SubplaneCommandMsg))
-        self.send(ns, self._wrench_pub, wrench_to_msg(sp.force_body, tau_b, ns, BODY_FRAME,
+        self._status_msg = status_to_msg(AllocationStatus(
+            thrust_saturated=bool(alloc.saturated), attitude_error=float(error),
+            force_scale=float(scale)), ns, AllocationStatusMsg)
+        self.send(ns, self._status_pub, self._status_msg)
+        self.send(ns, self._wrench_pub, wrench_to_msg(force, tau_b, ns, BODY_FRAME,
                                                WrenchStamped))
         self.count('published')
 

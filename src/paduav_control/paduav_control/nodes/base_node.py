@@ -11,7 +11,7 @@ in-process.
 
 import time
 
-from paduav_control.core.params import params_from_tree
+from paduav_control.core.params import convert_degrees, params_from_tree
 from paduav_control.nodes import local_bus
 from paduav_control.nodes.latency import LatencyStats
 from paduav_control.nodes.liveness import InputWatch
@@ -150,9 +150,13 @@ class PaduavNode(Node):
         return {s.name: self.p(s.name) for s in self._specs if s.name.startswith(prefix)}
 
     def core_params(self):
-        """:class:`PaduavParams` built from this node's ``vehicle.*`` and ``gains.*``."""
-        return params_from_tree(tree_from_values(
-            {**self.values('vehicle.'), **self.values('gains.')}))
+        """:class:`PaduavParams` from this node's ``vehicle.*``, ``gains.*`` and ``control.*``.
+
+        ``control.*`` keys the node does not declare (another node's extension) keep the
+        defaults of ``config/paduav.yaml``; ``_deg`` values are converted as the file's are.
+        """
+        return params_from_tree(convert_degrees(tree_from_values(
+            {**self.values('vehicle.'), **self.values('gains.'), **self.values('control.')})))
 
     def core_chain(self, allocation='singularity_free', thrust_method='min_dbeta'):
         """The core's :class:`PaduavController` built from this node's parameters.

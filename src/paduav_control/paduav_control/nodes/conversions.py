@@ -12,7 +12,13 @@ import math
 import numpy as np
 
 from paduav_control.core.so3 import quat_to_matrix, quat_to_matrix_flat
-from paduav_control.core.types import AttitudeSetpoint, BodyState, FlatReference, SubplaneCommand
+from paduav_control.core.types import (
+    AllocationStatus,
+    AttitudeSetpoint,
+    BodyState,
+    FlatReference,
+    SubplaneCommand,
+)
 from paduav_control.nodes.timing import ns_to_sec, ns_to_stamp, stamp_to_ns
 from paduav_control.nodes.validation import finite_scalar, finite_vector, Rejected, unit_quaternion
 
@@ -208,6 +214,32 @@ def msg_to_command(msg, subplane=None):
         omega_d=np.array(omega_d, dtype=float), saturated=bool(msg.saturated),
         t=ns_to_sec(ns))
     return ns, cmd
+
+
+def status_to_msg(status, ns, msg_type):
+    """:class:`AllocationStatus` -> ``paduav_msgs/AllocationStatus`` (frame ``base_link``)."""
+    msg = _stamped(msg_type, ns, BODY_FRAME)
+    msg.thrust_saturated = bool(status.thrust_saturated)
+    msg.attitude_error = float(status.attitude_error)
+    msg.force_scale = float(status.force_scale)
+    return msg
+
+
+def msg_to_status(msg):
+    """``paduav_msgs/AllocationStatus`` -> (stamp ns, :class:`AllocationStatus`).
+
+    Raises :class:`Rejected` on a non-finite value, an attitude error outside [0, pi] or a
+    force scale outside [0, 1].
+    """
+    ns = stamp_to_ns(msg.header.stamp)
+    error = finite_scalar(msg.attitude_error, 'allocation_status.attitude_error')
+    scale = finite_scalar(msg.force_scale, 'allocation_status.force_scale')
+    if not 0.0 <= error <= math.pi:
+        raise Rejected('value', f'allocation_status.attitude_error {error} outside [0, pi]')
+    if not 0.0 <= scale <= 1.0:
+        raise Rejected('value', f'allocation_status.force_scale {scale} outside [0, 1]')
+    return ns, AllocationStatus(thrust_saturated=bool(msg.thrust_saturated),
+                                attitude_error=error, force_scale=scale, t=ns_to_sec(ns))
 
 
 def wrench_to_msg(force, torque, ns, frame_id, msg_type):

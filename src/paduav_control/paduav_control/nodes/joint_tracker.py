@@ -5,16 +5,26 @@ Parameter ``subplane`` (1 or 2) selects the joint ``beta<i>`` and the topics
 controller) and ``/paduav/subplane<i>/command`` (output). Joint input ``/paduav/joint_states``
 (sensor_msgs/JointState; the angle delayed by ``delays.joint_angle``, the rate by
 ``delays.joint_rate``). The output is the allocation with ``torque.y`` = tau_iy of eq. 64
-(:class:`paduav_control.core.joint.JointTracker`), stamped with the input stamp.
+(:class:`paduav_control.core.joint.JointTracker`), stamped with the input stamp; with
+``control.thrust_projection`` (beyond the paper,
+:func:`paduav_control.core.extensions.commanded_thrust`) its thrust is the allocation's times
+max(0, cos(beta_i - beta_i,d)), beta_i the measured (delayed) joint angle.
 """
 
 from sensor_msgs.msg import JointState
 
 from paduav_control.core.errors import InvalidInput
+from paduav_control.core.extensions import commanded_thrust
 from paduav_control.nodes.base_node import PaduavNode
 from paduav_control.nodes.conversions import command_to_msg, joint_state_to_arrays, msg_to_command
 from paduav_control.nodes.executors import run_single
-from paduav_control.nodes.parameters import delay_spec, gain_specs, ParamSpec, vehicle_specs
+from paduav_control.nodes.parameters import (
+    delay_spec,
+    gain_specs,
+    ParamSpec,
+    schema_specs,
+    vehicle_specs,
+)
 from paduav_control.nodes.timing import DelayedSignal, StampSynchronizer
 from paduav_control.nodes.topics import data_qos, TOPICS
 from paduav_control.nodes.validation import clip_symmetric
@@ -24,6 +34,7 @@ SPECS = vehicle_specs() + gain_specs() + [
     ParamSpec('subplane', 1, 'which subplane (joint beta<i>) this tracker drives', '', 1, 2,
               read_only=True),
     delay_spec('joint_angle'), delay_spec('joint_rate'),
+    *schema_specs('control.thrust_projection'),
 ]
 
 
@@ -52,6 +63,7 @@ class JointTrackerNode(PaduavNode):
     def _build(self):
         chain = self.core_chain()
         self._tracker = chain.joint
+        self._options = chain.options
         self._tau_y_max = float(chain.torque_max[1])
 
     def _on_allocation(self, msg):
@@ -85,6 +97,7 @@ class JointTrackerNode(PaduavNode):
             self.count('torque_saturated')
         cmd.torque = cmd.torque.copy()
         cmd.torque[1] = tau_y
+        cmd.thrust = commanded_thrust(self._options, cmd.thrust, beta, cmd.beta_d)
         self.send(ns, self._pub, command_to_msg(cmd, ns, SubplaneCommandMsg))
         self.count('published')
 

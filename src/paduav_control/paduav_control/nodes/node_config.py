@@ -69,23 +69,6 @@ def spec_fields(sections, read_only=None, exclude=()):
 
 PLANT_OWNER = 'nodes.plant.scenario'   # declared by the plant node alone
 
-# control.* extensions the node stack does not implement yet (the headless chain does): an
-# enabled one is refused by the stack and by every node instead of being silently ignored
-NODE_STACK_OFF = {'control.integral_gain': 0.0, 'control.force_management': False,
-                  'control.thrust_projection': False}
-
-
-def refuse_unimplemented(values, source):
-    """Raise ConfigError when ``values`` enable an extension of :data:`NODE_STACK_OFF`.
-
-    ``values`` maps dotted names to values; ``source`` names the file or option in the message.
-    """
-    for name, off in NODE_STACK_OFF.items():
-        if name in values and values[name] != off:
-            raise ConfigError(f'{source}: {name} = {values[name]!r}: the node stack does not '
-                              f'implement this extension yet (the headless scenario and '
-                              f'campaign runners do); set it to {off!r} for the stack')
-
 
 def check_overrides(overrides, declared=()):
     """Validate and normalise a node's parameter overrides (file and ``-p``) in place.
@@ -123,7 +106,6 @@ def check_overrides(overrides, declared=()):
             raise ConfigError(f'parameter {name} (--params-file or -p): '
                               f'{_after(str(exc), name)}') from exc
         value = param.value
-        refuse_unimplemented({name: value}, f'parameter {name} (--params-file or -p)')
         key.check(list(value) if isinstance(value, (list, tuple)) else value,
                   f'parameter {name}')
         if key.kind == FLOAT and isinstance(value, int) and not isinstance(value, bool):

@@ -35,7 +35,8 @@ from paduav_control.nodes.conversions import (
 from paduav_control.nodes.topics import TOPICS
 from paduav_control.nodes.validation import Rejected
 
-PADUAV_MSGS = ('FlatReference', 'AttitudeSetpoint', 'SubplaneCommand', 'BridgeStatus')
+PADUAV_MSGS = ('FlatReference', 'AttitudeSetpoint', 'SubplaneCommand', 'BridgeStatus',
+               'AllocationStatus')
 
 # (topic, ROS type name) recorded by default.
 RECORD_TOPICS = (
@@ -52,6 +53,7 @@ RECORD_TOPICS = (
     (TOPICS['command'].format(i=1), 'paduav_msgs/msg/SubplaneCommand'),
     (TOPICS['command'].format(i=2), 'paduav_msgs/msg/SubplaneCommand'),
     (TOPICS['body_wrench'], 'geometry_msgs/msg/WrenchStamped'),
+    (TOPICS['allocation_status'], 'paduav_msgs/msg/AllocationStatus'),
     (TOPICS['diagnostics'], 'diagnostic_msgs/msg/DiagnosticArray'),
     # the plant's 3-D view (paduav_sim.plant_visualization), for RViz and Foxglove
     (TOPICS['visualization'], 'visualization_msgs/msg/MarkerArray'),

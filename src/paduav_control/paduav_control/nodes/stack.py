@@ -154,9 +154,6 @@ def configure(opts, ros_args):
     mapping = load_scenario(opts.scenario)
     spec, model, _ = build(mapping, params=params_from_tree(base), overrides=values)
     tree = model.raw
-    from paduav_control.nodes.node_config import refuse_unimplemented
-    refuse_unimplemented({f'control.{k}': v for k, v in tree['control'].items()},
-                         f'the configuration of stack --scenario {spec["name"]}')
     opts.scenario_name = spec['name']
     opts.controller = opts.controller or tree['nodes']['controller']
     opts.mode = opts.mode or tree['nodes']['plant']['mode']

@@ -21,6 +21,7 @@ TOPICS = {
     'allocation': '/paduav/subplane{i}/allocation',
     'command': '/paduav/subplane{i}/command',
     'body_wrench': '/paduav/body_wrench',
+    'allocation_status': '/paduav/allocation_status',   # attitude -> position controller
     'ground_truth_odom': '/paduav/sim/ground_truth/odom',
     'ground_truth_joints': '/paduav/sim/ground_truth/joint_states',
     'diagnostics': '/diagnostics',
@@ -35,8 +36,8 @@ TOPICS = {
 # (diagnostics, run status, heartbeat, reference_in, ground truth) always travel on DDS.
 LOOP_TOPICS = tuple(TOPICS[k] for k in (
     'clock', 'odom', 'joint_states', 'reference', 'force_command', 'attitude_setpoint',
-    'body_wrench')) + tuple(TOPICS[k].format(i=i) for k in ('allocation', 'command')
-                            for i in (1, 2))
+    'body_wrench', 'allocation_status')) + tuple(
+        TOPICS[k].format(i=i) for k in ('allocation', 'command') for i in (1, 2))
 
 QOS_DEPTH = 10
 
