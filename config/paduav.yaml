@@ -56,19 +56,21 @@
       friction_coulomb: 0.0       # N m, Coulomb hinge friction (0: frictionless, paper)
       friction_smoothing: 0.05    # rad/s, the Coulomb term is tanh(beta_dot / this) smoothed
     control:                      # extensions beyond the paper (core.options; docs/conventions.md
-                                  # "Beyond the paper"). Off here: the headless chain (scenario,
-                                  # campaign) implements them, the node stack not yet (it refuses
-                                  # them); config/profiles/hardware.yaml turns them on
-      integral_gain: 0.0          # 1/s^3, k_i of the position integral, 0 .. k_v k_p / 1.3 (Routh
-                                  # bound with a 30 % heavier plant; hardware: 0.4); 0: eq. 55
+                                  # "Beyond the paper"), on for real hardware in every runner:
+                                  # headless (scenario, campaign) and the node stack (integral in
+                                  # position_controller, force management in attitude_controller,
+                                  # thrust projection in the joint trackers; docs/node_stack.md).
+                                  # The paper's controller: config/profiles/paper.yaml
+      integral_gain: 0.4          # 1/s^3, k_i of the position integral, 0 .. k_v k_p / 1.3 (Routh
+                                  # bound 1.11 with a 30 % heavier plant); 0: eq. 55
       integral_force_max: 15.0    # N, > 0, bound of the integral force per world axis (0.4 m_L g)
       integral_error_clip: 0.5    # m, > 0, clip of the integrated position error per axis
       integral_hold_error_deg: 30.0  # deg, (0, 180]: integration frozen above this attitude error
-      force_management: false     # project the force onto the measured body x-z plane, taper it
+      force_management: true      # project the force onto the measured body x-z plane, taper it
       force_taper_start_deg: 45.0  # deg, [0, end): full force up to this attitude error
       force_taper_end_deg: 120.0  # deg, (start, 180]: force_taper_min from this error on
       force_taper_min: 0.3        # -, [0, 1], force scale at large attitude errors
-      thrust_projection: false    # thrust times max(0, cos(beta - beta_d)) per subplane
+      thrust_projection: true     # thrust times max(0, cos(beta - beta_d)) per subplane
     sim:                          # plant simulator (paduav_sim), issue 4
       physics_rate_hz: 1000.0     # Hz, fixed-step RKMK4 rate of the multibody dynamics
       control_rate_hz: 200.0      # Hz, controller rate (headless runner and plant node)

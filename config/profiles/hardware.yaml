@@ -1,7 +1,9 @@
 # The controller extensions beyond the paper, for real hardware (docs/conventions.md "Beyond the
 # paper"): a partial parameter file merged over config/paduav.yaml
-# (`scenario ... --config config/profiles/hardware.yaml`, `campaign ... --config ...`). The
-# headless chain implements them; the ROS node stack does not yet and refuses this profile.
+# (`scenario ... --config config/profiles/hardware.yaml`, `campaign ... --config ...`,
+# `stack ... --config ...`). config/paduav.yaml ships these values; the profile names them, so
+# that a run says it flies them whatever the shipped file holds. Every runner implements them:
+# the headless chain and the node stack (docs/node_stack.md, "Extensions beyond the paper").
 /**:
   ros__parameters:
     control:

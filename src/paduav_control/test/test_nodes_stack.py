@@ -55,6 +55,20 @@ def test_separate_processes_one_per_node_with_the_shared_configuration(opts, tmp
     assert 'k_p: 1.0' in (tmp_path / 'o' / 'params.yaml').read_text()
 
 
+def test_the_extensions_reach_every_node_and_a_bad_taper_is_refused_before_any_start(opts,
+                                                                                   tmp_path):
+    # the shipped extensions are in the file every node reads (no refusal any more)
+    from paduav_control.core.params import load_params
+    o = opts('--scenario', 'case1', ros=['-p', 'control.integral_gain:=0.2'])
+    control = load_params(o.params_file).raw['control']
+    assert control['integral_gain'] == 0.2
+    assert control['force_management'] and control['thrust_projection']
+    # the cross-key rule of control: is checked before a process starts (exit 2 for the CLI)
+    from paduav_control.core.schema import ConfigError
+    with pytest.raises(ConfigError, match='force_taper_start_deg must be below'):
+        opts('--scenario', 'case1', ros=['-p', 'control.force_taper_start_deg:=130.0'])
+
+
 def test_composed_ideal_and_recording_options(opts, tmp_path):
     bag = str(tmp_path / 'bag')
     cmds = stack.process_commands(opts('--composed', '--ideal', '--executor', 'events',

@@ -56,8 +56,8 @@ def test_options_follow_the_schema_and_the_paper_profile():
     assert opts.integral_gain > 0.0 and opts.force_management and opts.thrust_projection
     prof = _params('paper')
     assert ControlOptions.from_tree(prof.raw) == paper(opts)
-    # the shipped file has them off (the node stack does not implement them yet)
-    assert ControlOptions.from_tree(_params('shipped').raw) == paper(opts)
+    # the shipped file is the hardware profile (every runner implements the extensions)
+    assert _params('shipped').raw == _params('hardware').raw
     assert (prof.gains.k_xi, prof.gains.k_p_beta, prof.gains.k_d_beta) == (2.0, 2.0, 2.0)
     with pytest.raises(ValueError, match='control.integral_gian'):
         _params(overrides=[('control.integral_gian', 0.1)])

@@ -2,7 +2,10 @@
 
 position controller (eq. 55) -> position-control allocation (eqs. 31-35, singularity-free or
 baseline) -> hybrid attitude controller (eqs. 24-29, 55) -> thrust allocation (Algorithm 1,
-eqs. 56-63) -> joint trackers (eq. 64) -> per-subplane commands, clipped and reported.
+eqs. 56-63) -> joint trackers (eq. 64) -> per-subplane commands, clipped and reported. The
+extensions beyond the paper (``control:``) enter through :mod:`.extensions`, at the places the
+nodes apply them: the position integral after eq. 55 (updated last, with the step's saturation
+and attitude error), force management before Algorithm 1, thrust projection on its thrusts.
 
 The ROS nodes call the modules' ``update`` methods (numpy in and out, each checking its
 inputs); this class checks the inputs once and chains the same modules' float forms

@@ -161,9 +161,10 @@ class PaduavNode(Node):
     def core_chain(self, allocation='singularity_free', thrust_method='min_dbeta'):
         """The core's :class:`PaduavController` built from this node's parameters.
 
-        Each node uses only its own stage of it (``position``, ``allocator``, ``attitude``,
-        ``thrust``, ``joint``, ``torque_max``), so the stages are constructed exactly as the
-        headless runner constructs them.
+        Each node uses only its own stage of it (``position``, ``integral``, ``allocator``,
+        ``attitude``, ``thrust``, ``joint``, ``torque_max``, and ``options`` for the extensions
+        beyond the paper), so the stages are constructed exactly as the headless runner
+        constructs them.
         """
         from paduav_control.core.controller import PaduavController
         return PaduavController(self.core_params(), allocation=allocation,

@@ -144,6 +144,7 @@ def configure(opts, ros_args):
     ``params_file`` and ``passthrough`` (ROS arguments for every node). Raises
     :class:`~paduav_control.core.schema.ConfigError` or :class:`cli.UserError`.
     """
+    from paduav_control.core.options import ControlOptions
     from paduav_control.core.params import params_from_tree, parse_override, write_parameter_file
     from paduav_control.core.scenarios import build, load_scenario, parameter_layers
     _, overrides, other = cli.split_ros_args(['--ros-args'] + list(ros_args))
@@ -154,6 +155,10 @@ def configure(opts, ros_args):
     mapping = load_scenario(opts.scenario)
     spec, model, _ = build(mapping, params=params_from_tree(base), overrides=values)
     tree = model.raw
+    try:   # the one cross-key rule of control: (the nodes check it too, by name)
+        ControlOptions.from_tree(tree)
+    except ValueError as exc:
+        raise ConfigError(f'the configuration of stack --scenario {spec["name"]}: {exc}')
     opts.scenario_name = spec['name']
     opts.controller = opts.controller or tree['nodes']['controller']
     opts.mode = opts.mode or tree['nodes']['plant']['mode']
