@@ -173,8 +173,10 @@ def test_malformed_messages_are_rejected_counted_and_harmless(tmp_path):
     env = private_env()
     out = tmp_path / 'run'
     duration, seed = 4.0, 1
+    # the command timeout raised as run_stack does: on a loaded machine a slow step must not
+    # become a held command (the run would no longer be the clean one)
     stack = Proc(stack_command('--scenario', 'case1', '--duration', duration, '--seed', seed,
-                               '--out', out, '--no-plots'), env)
+                               '--out', out, '--no-plots', '--command-timeout', 10.0), env)
     probe = Probe(env)
     pubs = {}
     try:
