@@ -19,6 +19,7 @@ def test_recorded_bag_reproduces_the_outputs(tmp_path, storage, layout):
     pytest.importorskip('rosbags')
     from rosbags.rosbag2 import Reader
 
+    from paduav_control.nodes.recording import read_bag
     from paduav_sim.plant_outputs import outputs_from_bag
     out, bag = tmp_path / 'run', tmp_path / 'bag'
     extra = ['--composed'] if layout == 'composed' else []
@@ -32,8 +33,14 @@ def test_recorded_bag_reproduces_the_outputs(tmp_path, storage, layout):
     with Reader(bag) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
     steps = 600
-    assert counts['/paduav/subplane1/command'] == steps
-    assert counts['/paduav/sim/ground_truth/odom'] == steps
+    # One command and one true state per step, stamped t_k. A step the plant sent again (a
+    # message late on a loaded machine: `step_resends`) is in the bag twice, with the same
+    # content (the nodes repeat their cached answer): count the stamps, not the messages.
+    stamps = [k * 5_000_000 for k in range(steps)]
+    data = read_bag(bag)
+    assert sorted(data['truth']) == stamps
+    assert sorted(data['commands'][1]) == sorted(data['commands'][2]) == stamps
+    assert counts['/paduav/subplane1/command'] >= steps
     assert counts['/paduav/odom'] >= steps + 2  # and the priming sample, before and after t_0
     _check_3d_view(bag, counts)
     # WHEN the outputs are made from the bag, THEN they equal the plant's own
