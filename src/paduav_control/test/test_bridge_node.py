@@ -7,7 +7,6 @@ reported as skipped with the reason.
 import math
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -20,16 +19,9 @@ paduav_msgs = pytest.importorskip('paduav_msgs.msg', reason='paduav_msgs not bui
 
 from paduav_control.bridge.testing.harness import wait_for  # noqa: E402
 from paduav_control.bridge.testing.sim_autopilot import SimAutopilot  # noqa: E402
+from paduav_control.bridge.transport import free_udp_ports  # noqa: E402
 
 PKG_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..'))
-
-
-def _free_udp_port():
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(('127.0.0.1', 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 def _start_bridge(ports, *params):
@@ -83,7 +75,7 @@ def test_node_process_streams_arms_and_reports():
 
     from paduav_msgs.msg import BridgeStatus, SubplaneCommand
 
-    ports = [_free_udp_port(), _free_udp_port()]
+    ports = free_udp_ports(2)
     proc, lease = _start_bridge(ports, 'subplane1.thrust_calibration.type:=linear',
                                 'subplane1.thrust_calibration.thrust_max_n:=40.0',
                                 'subplane2.thrust_calibration.type:=linear',
@@ -197,7 +189,7 @@ def test_node_reports_a_mode_change_at_once_and_acts_on_the_other():
 
     from paduav_msgs.msg import BridgeStatus, SubplaneCommand
 
-    ports = [_free_udp_port(), _free_udp_port()]
+    ports = free_udp_ports(2)
     proc, lease = _start_bridge(ports, 'ack_timeout_s:=0.3')
     sims = []
     node = rclpy.create_node('bridge_fault_test')
@@ -299,7 +291,7 @@ def test_node_rate_feedback_shapes_rates_thrust_with_the_measurement_of_the_stam
 
     from paduav_msgs.msg import BridgeStatus, SubplaneCommand
 
-    ports = [_free_udp_port(), _free_udp_port()]
+    ports = free_udp_ports(2)
     proc, lease = _start_bridge(ports, 'subplane1.profile:=rates_thrust', 'rate_feedback:=true',
                                 'rate_feedback_k:=[3.0,6.5,2.0]')
     sims = []

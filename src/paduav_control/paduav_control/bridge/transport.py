@@ -331,3 +331,15 @@ def open_transport(url, baud=921600):
     if url.startswith(('tcp:', 'tcpin:')):
         return MavutilTransport(url, baud)
     raise TransportError(f'{url!r}: unsupported link URL')
+
+
+def free_udp_ports(n=2, host='127.0.0.1'):
+    """``n`` UDP ports free on ``host`` now (bound to port 0 together, then released)."""
+    socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(n)]
+    try:
+        for sock in socks:
+            sock.bind((host, 0))
+        return [sock.getsockname()[1] for sock in socks]
+    finally:
+        for sock in socks:
+            sock.close()

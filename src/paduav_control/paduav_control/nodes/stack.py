@@ -46,6 +46,7 @@ import subprocess
 import sys
 
 from paduav_control import cli
+from paduav_control.bridge.transport import free_udp_ports
 from paduav_control.core.schema import ConfigError
 from paduav_control.nodes.supervisor import RECORDER_DRAIN_WAIT, Supervisor  # noqa: F401
 
@@ -234,19 +235,6 @@ def plant_ros_args(opts):
         text = str(value).lower() if isinstance(value, bool) else value
         args += ['-p', f'{name}:={text}']
     return args
-
-
-def free_udp_ports(n=2, host='127.0.0.1'):
-    """``n`` UDP ports free on ``host`` now (bound to port 0 together, then released)."""
-    import socket
-    socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(n)]
-    try:
-        for sock in socks:
-            sock.bind((host, 0))
-        return [sock.getsockname()[1] for sock in socks]
-    finally:
-        for sock in socks:
-            sock.close()
 
 
 def mavlink_processes(opts, python):

@@ -15,7 +15,6 @@ decoded, stops the commands, and prints one line per check; exit code 0 when all
 
 import argparse
 import math
-import socket
 import subprocess
 import sys
 import tempfile
@@ -28,15 +27,8 @@ from paduav_control.bridge.config import config_from_tree
 from paduav_control.bridge.modes import px4_custom_mode
 from paduav_control.bridge.testing.harness import BASE_TREE, BODY_NORTH, deep_update, wait_for
 from paduav_control.bridge.testing.sim_autopilot import SimAutopilot
+from paduav_control.bridge.transport import free_udp_ports
 from paduav_control.core.types import SubplaneCommand
-
-
-def _port():
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(('127.0.0.1', 0))
-    p = s.getsockname()[1]
-    s.close()
-    return p
 
 
 def main(argv=None):
@@ -45,8 +37,7 @@ def main(argv=None):
     ap.add_argument('--mavproxy', required=True, help='path of mavproxy.py')
     ap.add_argument('--duration', type=float, default=3.0, help='s of streaming')
     args = ap.parse_args(argv)
-    masters = [_port(), _port()]
-    outs = [_port(), _port()]
+    masters, outs = free_udp_ports(2), free_udp_ports(2)
     tree = deep_update(BASE_TREE, {
         'ack_timeout_s': 0.5,
         'subplane1': {'url': f'udpin:127.0.0.1:{outs[0]}', 'rate_feedforward': True},
