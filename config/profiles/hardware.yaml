@@ -4,8 +4,18 @@
 # headless chain implements them; the ROS node stack does not yet and refuses this profile.
 /**:
   ros__parameters:
+    gains:
+      k_p: 1.6                    # 1/s^2, position gain (Table 2: 1.2) and
+      k_v: 2.0                    # 1/s, velocity gain (1.2), with integral_gain 0.5: poles
+                                  # -0.62 +- 0.52j, -0.76; disturbance-force error std x 0.62;
+                                  # PM 58 deg (44) over the attitude loop, 44 (38) over the
+                                  # joint loop (docs/conventions.md, "Position loop gains")
+      omega_filter_tau: 0.05      # s, low pass of omega_d (shipped 0.02): the feed-forward
+      omega_dot_filter_tau: 0.1   # s, of omega_dot_d (0.02): torque noise M sigma/(tau1 tau2),
+                                  # 3.2 -> 0.25 N m at the vertical (docs/conventions.md,
+                                  # "Feed-forward filtering")
     control:
-      integral_gain: 0.4          # 1/s^3, k_i of the position integral (Routh bound 1.11 with a
-                                  # 30 % heavier plant)
+      integral_gain: 0.5          # 1/s^3, k_i of the position integral (Routh bound
+                                  # k_v k_p / 1.3 = 2.46 with a 30 % heavier plant)
       force_management: true      # force projected onto the measured body x-z plane, tapered
       thrust_projection: true     # thrust times max(0, cos(beta - beta_d)) per subplane

@@ -6,9 +6,13 @@
 /**:
   ros__parameters:
     gains:
+      k_p: 1.2                    # 1/s^2, Table 2
+      k_v: 1.2                    # 1/s, Table 2
       k_xi: 2.0                   # 1/s^2, Table 2
       k_p_beta: 2.0               # N m/rad, Table 2
       k_d_beta: 2.0               # N m s/rad
+      omega_filter_tau: 0.02      # s, the feed-forward filters of the paper reproduction
+      omega_dot_filter_tau: 0.02  # s
     control:
       integral_gain: 0.0          # 1/s^3: no integral (eq. 55)
       force_management: false
