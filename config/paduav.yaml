@@ -20,8 +20,11 @@
                                   # a typical 1.25 kg quadrotor, enforced and reported
       gravity: 9.81               # m/s^2
     gains:                        # source: paper Table 2
-      k_p: 1.2                    # 1/s^2, position gain (scaled by m_L, eq. 55)
-      k_v: 1.2                    # 1/s, velocity gain
+      k_p: 1.6                    # 1/s^2, position gain (scaled by m_L, eq. 55). Table 2: 1.2
+      k_v: 2.0                    # 1/s, velocity gain. Table 2: 1.2. With integral_gain 0.5:
+                                  # poles -0.62 +- 0.52j, -0.76; force-noise error std x 0.62;
+                                  # PM 58 deg over the attitude loop, 44 over the joint loop
+                                  # (docs/conventions.md, "Position loop gains")
       k_xi: 6.25                  # 1/s^2, attitude gain (scaled by M_res, eq. 55). Table 2: 2.0
                                   # (poles -0.44, -4.56 1/s: a 2.3 s time constant). 6.25 with
                                   # k_omega 5 puts both poles at -2.5 1/s, below the joint loop's
@@ -41,8 +44,11 @@
       hysteresis_delta: 0.1       # rad, delta of the hybrid jump set (eq. 27-28)
       # control-core additions (not in Table 2; docs/conventions.md, "Control core")
       force_eps: 0.1              # N, allocation: projection / zero-force blend threshold
-      omega_filter_tau: 0.02      # s, low-pass of the filtered derivative omega_d of R_0,d
-      omega_dot_filter_tau: 0.02  # s, low-pass of omega_dot_d
+      omega_filter_tau: 0.05      # s, low-pass of the filtered derivative omega_d of R_0,d
+                                  # (paper profile: 0.02)
+      omega_dot_filter_tau: 0.1   # s, low-pass of omega_dot_d (0.02): torque noise
+                                  # M sigma/(tau1 tau2), 3.2 -> 0.25 N m at the vertical
+                                  # (docs/conventions.md, "Feed-forward filtering")
       omega_d_max: 20.0           # rad/s, norm clip of the feed-forward omega_d
       z3_rate_max: 20.0           # rad/s, rate limit of z3 (continuity when f crosses local y)
       omega_dot_d_max: 200.0      # rad/s^2, norm clip of the feed-forward omega_dot_d
@@ -61,8 +67,8 @@
                                   # position_controller, force management in attitude_controller,
                                   # thrust projection in the joint trackers; docs/node_stack.md).
                                   # The paper's controller: config/profiles/paper.yaml
-      integral_gain: 0.4          # 1/s^3, k_i of the position integral, 0 .. k_v k_p / 1.3 (Routh
-                                  # bound 1.11 with a 30 % heavier plant); 0: eq. 55
+      integral_gain: 0.5          # 1/s^3, k_i of the position integral, 0 .. k_v k_p / 1.3 (Routh
+                                  # bound 2.46 with a 30 % heavier plant); 0: eq. 55
       integral_force_max: 15.0    # N, > 0, bound of the integral force per world axis (0.4 m_L g)
       integral_error_clip: 0.5    # m, > 0, clip of the integrated position error per axis
       integral_hold_error_deg: 30.0  # deg, (0, 180]: integration frozen above this attitude error
