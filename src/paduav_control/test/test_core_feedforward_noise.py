@@ -88,7 +88,9 @@ def test_hardware_feedforward_filters_cut_the_torque_noise_tenfold():
     hw = load_params(os.path.join(PROFILES, 'hardware.yaml')).gains
     paper = load_params(os.path.join(PROFILES, 'paper.yaml')).gains
     assert (paper.omega_filter_tau, paper.omega_dot_filter_tau) == (0.02, 0.02)
-    g0 = _cascade_gain(shipped.omega_filter_tau, shipped.omega_dot_filter_tau)
+    assert (shipped.omega_filter_tau, shipped.omega_dot_filter_tau) == \
+        (hw.omega_filter_tau, hw.omega_dot_filter_tau)
+    g0 = _cascade_gain(paper.omega_filter_tau, paper.omega_dot_filter_tau)
     g1 = _cascade_gain(hw.omega_filter_tau, hw.omega_dot_filter_tau)
     # torque noise M_zz sigma_theta sqrt(gain): sigma_theta = m sqrt((k_p s_p)^2 + (k_v s_v)^2)
     # / (m g) with the stressed noise (0.01 m, 0.02 m/s), M_zz = 0.472 kg m^2 at the vertical
