@@ -57,11 +57,13 @@ def test_killed_node_is_detected_by_the_plant_and_state_goes_stale(tmp_path):
         assert 'command2.timeouts' not in summary['stack_counters']
         assert table['valid'][-1] == 0.0 and table['valid'][0] == 1.0
         # AND with the plant gone, the controllers report their odometry stale
-        assert probe.spin_until(
-            lambda: 'odom' in probe.statuses.get('/position_controller', (0, ''))[1], 20), \
-            probe.statuses
+        def odom_stale():
+            level, message = probe.statuses.get('/position_controller', (0, ''))[:2]
+            return level == 1 and 'stale input' in message and 'odom' in message
+
+        # (an earlier status may name odom too, e.g. while it waits: wait for the stale one)
+        assert probe.spin_until(odom_stale, 60), probe.statuses
         level, message, values = probe.statuses['/position_controller']
-        assert level == 1 and 'stale input' in message
         assert int(values['odom.stale_events']) >= 1
         # the surviving nodes are still alive
         for name in ('reference', 'position_controller', 'flatness_allocation',
