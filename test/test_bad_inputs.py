@@ -8,6 +8,7 @@ executables as processes, to check the exit status and that no traceback is prin
 """
 
 import os
+import re
 import subprocess
 import sys
 
@@ -289,9 +290,10 @@ def test_partial_config_is_the_full_file_with_that_change(tmp_path):
     """A partial --config gives the same run as a full copy of paduav.yaml with that change."""
     from paduav_control.core.params import default_config_path
     full = open(default_config_path(), encoding='utf-8').read()
-    assert '      k_p: 1.2 ' in full
-    (tmp_path / 'full.yaml').write_text(full.replace('      k_p: 1.2 ', '      k_p: 1.5 '))
-    (tmp_path / 'part.yaml').write_text('/**:\n  ros__parameters:\n    gains: {k_p: 1.5}\n')
+    shipped = re.search(r'^      k_p: ([0-9.]+) ', full, re.MULTILINE)
+    assert shipped and float(shipped.group(1)) != 1.3, 'k_p line of paduav.yaml not found'
+    (tmp_path / 'full.yaml').write_text(full.replace(shipped.group(0), '      k_p: 1.3 ', 1))
+    (tmp_path / 'part.yaml').write_text('/**:\n  ros__parameters:\n    gains: {k_p: 1.3}\n')
     tables = []
     for name in ('full', 'part'):
         args = ['--scenario', 'case1', '--duration', '2', '--seed', '1', '--no-plots',
