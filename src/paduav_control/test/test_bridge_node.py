@@ -24,12 +24,14 @@ from paduav_control.bridge.transport import free_udp_ports  # noqa: E402
 PKG_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..'))
 
 
-def _start_bridge(ports, *params):
-    """Start the bridge node as a process on a leased ROS domain of its own; rclpy on it too.
+def _start_bridge(name, ports, *params):
+    """Start the bridge node as a process on a leased ROS domain of its own, and a test node.
 
     ``params`` are ``name:=value`` overrides after the two subplane URLs. Returns
-    ``(process, lease)``; :func:`_stop` ends both.
+    ``(process, lease, test node, its executor)``; :func:`_stop` ends them.
     """
+    from rclpy.executors import SingleThreadedExecutor
+
     from paduav_control.domain_lease import lease_domain
 
     lease = lease_domain()   # exclusive: the values checked come from the topics
@@ -44,7 +46,16 @@ def _start_bridge(ports, *params):
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True)
     rclpy.init(args=None, domain_id=lease.domain_id)
-    return proc, lease
+    node = rclpy.create_node(name)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    return proc, lease, node, ex
+
+
+def _autopilots(ports):
+    """One simulated autopilot per port (system ids 1, 2), started."""
+    return [SimAutopilot(f'udpout:127.0.0.1:{p}', sysid=i + 1).start()
+            for i, p in enumerate(ports)]
 
 
 def _stop(node, proc, sims, lease):
@@ -69,25 +80,20 @@ def _stop(node, proc, sims, lease):
 def test_node_process_streams_arms_and_reports():
     from diagnostic_msgs.msg import DiagnosticArray
     from nav_msgs.msg import Odometry
-    from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
     from std_srvs.srv import Trigger
 
     from paduav_msgs.msg import BridgeStatus, SubplaneCommand
 
     ports = free_udp_ports(2)
-    proc, lease = _start_bridge(ports, 'subplane1.thrust_calibration.type:=linear',
-                                'subplane1.thrust_calibration.thrust_max_n:=40.0',
-                                'subplane2.thrust_calibration.type:=linear',
-                                'subplane2.thrust_calibration.thrust_max_n:=40.0',
-                                'ack_timeout_s:=0.3')
+    proc, lease, node, ex = _start_bridge(
+        'bridge_node_test', ports, 'subplane1.thrust_calibration.type:=linear',
+        'subplane1.thrust_calibration.thrust_max_n:=40.0',
+        'subplane2.thrust_calibration.type:=linear',
+        'subplane2.thrust_calibration.thrust_max_n:=40.0', 'ack_timeout_s:=0.3')
     sims = []
-    node = rclpy.create_node('bridge_node_test')
-    ex = SingleThreadedExecutor()
-    ex.add_node(node)
     try:
-        sims = [SimAutopilot(f'udpout:127.0.0.1:{p}', sysid=i + 1).start()
-                for i, p in enumerate(ports)]
+        sims = _autopilots(ports)
         sims[0].q = [math.cos(0.25), 0.0, math.sin(0.25), 0.0]   # NED pitch +0.5 rad
         statuses, joints, diags = {}, [], []
         node.create_subscription(BridgeStatus, '/paduav/subplane1/bridge_status',
@@ -184,20 +190,15 @@ def test_node_reports_a_mode_change_at_once_and_acts_on_the_other():
     """
     from diagnostic_msgs.msg import DiagnosticArray
     from nav_msgs.msg import Odometry
-    from rclpy.executors import SingleThreadedExecutor
     from std_srvs.srv import SetBool, Trigger
 
     from paduav_msgs.msg import BridgeStatus, SubplaneCommand
 
     ports = free_udp_ports(2)
-    proc, lease = _start_bridge(ports, 'ack_timeout_s:=0.3')
+    proc, lease, node, ex = _start_bridge('bridge_fault_test', ports, 'ack_timeout_s:=0.3')
     sims = []
-    node = rclpy.create_node('bridge_fault_test')
-    ex = SingleThreadedExecutor()
-    ex.add_node(node)
     try:
-        sims = [SimAutopilot(f'udpout:127.0.0.1:{p}', sysid=i + 1).start()
-                for i, p in enumerate(ports)]
+        sims = _autopilots(ports)
         statuses, errors = {}, []
 
         def on_status(m):
@@ -286,21 +287,17 @@ def test_node_rate_feedback_shapes_rates_thrust_with_the_measurement_of_the_stam
     Subplane 2 (``attitude_thrust``) is not shaped.
     """
     from nav_msgs.msg import Odometry
-    from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
 
     from paduav_msgs.msg import BridgeStatus, SubplaneCommand
 
     ports = free_udp_ports(2)
-    proc, lease = _start_bridge(ports, 'subplane1.profile:=rates_thrust', 'rate_feedback:=true',
-                                'rate_feedback_k:=[3.0,6.5,2.0]')
+    proc, lease, node, ex = _start_bridge(
+        'bridge_rate_feedback_test', ports, 'subplane1.profile:=rates_thrust',
+        'rate_feedback:=true', 'rate_feedback_k:=[3.0,6.5,2.0]')
     sims = []
-    node = rclpy.create_node('bridge_rate_feedback_test')
-    ex = SingleThreadedExecutor()
-    ex.add_node(node)
     try:
-        sims = [SimAutopilot(f'udpout:127.0.0.1:{p}', sysid=i + 1).start()
-                for i, p in enumerate(ports)]
+        sims = _autopilots(ports)
         statuses = {}
         node.create_subscription(BridgeStatus, '/paduav/subplane1/bridge_status',
                                  lambda m: statuses.__setitem__(1, m), 10)
