@@ -61,7 +61,7 @@ class PositionControllerNode(PaduavNode):
         self._vel = DelayedSignal(self.p('delays.velocity'))
         self._last_ns = None
         self._awaiting = None   # (stamp, e_p, dt) of the step whose allocation status is due
-        self._parked = None     # (stamp, inputs) of the next step, waiting for that status
+        self._parked = None     # (stamp, inputs, p, v) of the next step, waiting for that status
         self._sync = StampSynchronizer(('odom', 'reference'), self._fire,
                                        on_repeat=self.resend)
         qos = data_qos(self.p('nodes.qos_depth'))
@@ -117,13 +117,14 @@ class PositionControllerNode(PaduavNode):
             self.count('integral_clamped')
 
     def _fire(self, ns, inputs):
-        if self.delayed(ns, self._pos, self._vel) is None:
+        measured = self.delayed(ns, self._pos, self._vel)
+        if measured is None:
             return False   # no position sample old enough yet: the stamp waits
         if self.take_reconfigure():
             self._build()
         if self._awaiting is not None and self._integral.enabled:
             if self._parked is None:
-                self._parked = (ns, inputs)   # computed when the status of the step arrives
+                self._parked = (ns, inputs, *measured)   # computed when its status arrives
                 return
             # a newer step is complete while the status of the awaited one is still missing
             self.count('allocation_status.missing')
@@ -132,12 +133,10 @@ class PositionControllerNode(PaduavNode):
             self._parked = None
             self._integrate(hold=True)
         self._awaiting = None
-        self._compute(ns, inputs)
+        self._compute(ns, inputs, *measured)
 
-    def _compute(self, ns, inputs):
+    def _compute(self, ns, inputs, p, v):
         ref = inputs['reference']
-        p = self._pos.get(ns)[1]
-        v = self._vel.get(ns)[1]
         nominal = 1.0 / self.p('sim.control_rate_hz')
         dt = ns_to_sec(ns - self._last_ns) if self._last_ns is not None else nominal
         if not dt > 0.0:
