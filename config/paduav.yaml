@@ -31,6 +31,12 @@
                                   # 3.75 rad/s; GM 8, PM 55 deg over the delay/lag envelope
                                   # (docs/conventions.md "Attitude gains")
       k_omega: 5.0                # 1/s, angular-rate gain (Table 2)
+      k_xi_roll: 20.25            # 1/s^2, body x (roll) axis, M_xx = 0.052 kg m^2 (pitch, yaw
+      k_omega_roll: 9.0           # 1/s: 0.42, 0.47): no joint in its loop (the roll torque is
+                                  # the subplanes' own), so it is designed like the joint loop
+                                  # itself: both poles at -4.5 1/s, worst case over delays
+                                  # 0-0.02 s and rotor lag 0-0.05 s GM 4.6, PM 41 deg
+                                  # (docs/conventions.md "Attitude gains"). Paper: k_xi, k_omega
       k_p_beta: 0.2953125         # N m/rad, joint angle gain (eq. 64). Table 2: 2.0. Designed on
                                   # the sampled joint loop with delay and rotor lag
                                   # (core.joint_design, docs/conventions.md "Joint loop
@@ -77,6 +83,9 @@
       force_taper_end_deg: 120.0  # deg, (start, 180]: force_taper_min from this error on
       force_taper_min: 0.3        # -, [0, 1], force scale at large attitude errors
       thrust_projection: true     # thrust times max(0, cos(beta - beta_d)) per subplane
+      torque_priority: true       # eq. 63 within vehicle.torque_max, roll before yaw (scaled,
+                                  # not clipped per axis: no yaw demand turns into roll)
+      torque_at_measured_joints: true  # eq. 63 at the measured joint angles (not beta_d)
     sim:                          # plant simulator (paduav_sim), issue 4
       physics_rate_hz: 1000.0     # Hz, fixed-step RKMK4 rate of the multibody dynamics
       control_rate_hz: 200.0      # Hz, controller rate (headless runner and plant node)

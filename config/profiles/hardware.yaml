@@ -16,8 +16,12 @@
       omega_dot_filter_tau: 0.1   # s, of omega_dot_d (0.02): torque noise M sigma/(tau1 tau2),
                                   # 3.2 -> 0.25 N m at the vertical (docs/conventions.md,
                                   # "Feed-forward filtering")
+      k_xi_roll: 20.25            # 1/s^2, body x (roll) axis: both poles at -4.5 1/s (pitch and
+      k_omega_roll: 9.0           # 1/s  yaw -2.5), docs/conventions.md "Attitude gains"
     control:
       integral_gain: 0.5          # 1/s^3, k_i of the position integral (Routh bound
                                   # k_v k_p / 1.3 = 2.46 with a 30 % heavier plant)
       force_management: true      # force projected onto the measured body x-z plane, tapered
       thrust_projection: true     # thrust times max(0, cos(beta - beta_d)) per subplane
+      torque_priority: true       # eq. 63 within the torque limits, roll before yaw
+      torque_at_measured_joints: true  # eq. 63 at the measured joint angles

@@ -9,6 +9,8 @@
       k_p: 1.2                    # 1/s^2, Table 2
       k_v: 1.2                    # 1/s, Table 2
       k_xi: 2.0                   # 1/s^2, Table 2
+      k_xi_roll: 2.0              # 1/s^2, the same gains on every axis (Table 2)
+      k_omega_roll: 5.0           # 1/s
       k_p_beta: 2.0               # N m/rad, Table 2
       k_d_beta: 2.0               # N m s/rad
       omega_filter_tau: 0.02      # s, the feed-forward filters of the paper reproduction
@@ -17,3 +19,5 @@
       integral_gain: 0.0          # 1/s^3: no integral (eq. 55)
       force_management: false
       thrust_projection: false
+      torque_priority: false      # eq. 63 at beta_d, clipped per axis
+      torque_at_measured_joints: false

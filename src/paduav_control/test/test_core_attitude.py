@@ -50,7 +50,7 @@ def simulate(ctrl, q0, w0, Rd_of_t, omega_d, T=10.0, dt=0.002, flip_every=0):
         tau, mem = ctrl.update(q_meas, x[4:], sp, mem)
         xi = np.array(mem.xi)
         oe = np.array(mem.omega_e)
-        Vs.append(0.5 * ctrl.k_xi * xi @ xi + 0.5 * oe @ oe)
+        Vs.append(0.5 * ctrl.k_xi[0] * xi @ xi + 0.5 * oe @ oe)
         errs.append(so3.geodesic_error(so3.quat_to_matrix(x[:4]), Rd))
         jumps.append(mem.jumped)
         k1 = rigid_body_rhs(x, tau, M, Minv)
@@ -180,3 +180,52 @@ def test_memory_type_and_invalid_inputs():
         ctrl.update([0, 0, 0, 0], [0, 0, 0], sp, mem)
     with pytest.raises(ValueError):
         HybridAttitudeController(-np.eye(3), 2.0, 5.0, 0.1)
+
+
+def test_per_axis_gains_act_per_axis_and_equal_ones_are_the_scalar_gains():
+    # GIVEN a small error about each body axis alone, at rest, no feed-forward
+    kx, kw = (20.25, 6.25, 6.25), (9.0, 5.0, 5.0)
+    ctrl = HybridAttitudeController(M_RES, kx, kw, 0.1)
+    sp = AttitudeSetpoint(q_d=np.array([0.0, 0.0, 0.0, 1.0]), omega_d=np.zeros(3),
+                          omega_dot_d=np.zeros(3))
+    M = np.diag(M_RES)
+    for j in range(3):
+        xi = np.zeros(3)
+        xi[j] = 1e-3
+        w = np.zeros(3)
+        w[j] = 2e-3
+        tau, _ = ctrl.update(so3.matrix_to_quat(so3.exp_so3(xi)), w, sp, None)
+        # THEN the torque is that axis's own law, M_jj (-k_xi,j xi_j - k_omega,j omega_j)
+        expect = np.zeros(3)
+        expect[j] = M[j] * (-kx[j] * xi[j] - kw[j] * w[j])
+        np.testing.assert_allclose(tau, expect, atol=1e-12)
+    # AND three equal per-axis gains are the scalar gains, bit for bit
+    rng = np.random.default_rng(7)
+    scalar = HybridAttitudeController(M_RES, 6.25, 5.0, 0.1)
+    triple = HybridAttitudeController(M_RES, (6.25,) * 3, [5.0] * 3, 0.1)
+    for _ in range(50):
+        q = rng.normal(size=4)
+        sp = AttitudeSetpoint(q_d=rng.normal(size=4), omega_d=rng.normal(size=3),
+                              omega_dot_d=rng.normal(size=3))
+        w = rng.normal(size=3)
+        assert np.array_equal(scalar.update(q, w, sp, None)[0], triple.update(q, w, sp, None)[0])
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_closed_loop_convergence_with_a_faster_roll_axis(seed):
+    # the shipped per-axis gains (roll poles -4.5, pitch and yaw -2.5) from random attitudes
+    rng = np.random.default_rng(100 + seed)
+    ctrl = HybridAttitudeController(M_RES, (20.25, 6.25, 6.25), (9.0, 5.0, 5.0), 0.1)
+    q0 = rng.normal(size=4)
+    q0 /= np.linalg.norm(q0)
+    errs, _, _, _ = simulate(ctrl, q0, rng.normal(size=3), lambda t: np.eye(3), np.zeros(3),
+                             T=8.0)
+    assert errs[-1] < 1e-3
+
+
+def test_bad_per_axis_gains_are_refused_and_change_nothing():
+    ctrl = HybridAttitudeController(M_RES, 2.0, 5.0, 0.1)
+    for bad in ((1.0, -1.0, 1.0), (1.0, 2.0), (1.0, float('nan'), 1.0)):
+        with pytest.raises(ValueError):
+            ctrl.set_gains(k_xi=bad)
+    assert ctrl.k_xi == (2.0, 2.0, 2.0) and ctrl.k_omega == (5.0, 5.0, 5.0)

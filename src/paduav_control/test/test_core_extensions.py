@@ -61,3 +61,4 @@ def test_integral_holds_under_saturation_or_a_large_attitude_error():
     assert integral_hold(ON, False, math.nextafter(limit, 4.0))
     assert integral_hold(ON, True, 0.0)
     assert integral_hold(ON, True, math.pi)
+

@@ -109,3 +109,18 @@ def test_delay_steps_rounds_up_to_whole_periods():
     assert jd.delay_steps(0.0, 0.005) == 0
     with pytest.raises(ValueError):
         jd.delay_steps(-0.1, 0.005)
+
+
+def test_shipped_roll_gains_keep_their_margins():
+    # docs/conventions.md "Attitude gains": the roll axis is the joint loop's model (an inertia
+    # behind the rotor lag and the attitude delays); the shipped gains are design_gains on the
+    # normalised axis (J = 1) at PM >= 40 deg, both poles at -4.5 1/s
+    from paduav_control.core.params import load_params
+    g = load_params().gains
+    unit = jd.Envelope(1.0, T, max_delay=0.02, max_lag=0.05)
+    k_p, k_d, wn, _ = jd.design_gains(unit, min_phase_margin_deg=40.0,
+                                      bandwidths=np.arange(3.0, 6.01, 0.25))
+    assert (g.k_xi_roll, g.k_omega_roll) == pytest.approx((k_p, k_d)) and wn == 4.5
+    w = jd.worst_margins(g.k_xi_roll, g.k_omega_roll, unit)
+    assert w.spectral_radius < 1.0 and w.gain_margin >= 4.5
+    assert w.phase_margin_deg >= 40.0 and w.delay_margin >= 0.08

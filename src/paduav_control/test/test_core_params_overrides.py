@@ -25,3 +25,22 @@ def test_values_are_read_as_ros_reads_them(text, value):
 def test_an_override_without_assignment_is_refused_naming_it():
     with pytest.raises(ParamsError, match='gains.k_p: expected NAME:=VALUE'):
         parse_override('gains.k_p')
+
+
+def test_the_taper_rule_names_the_layer_that_broke_it(tmp_path):
+    # GIVEN the cross-key rule (force taper start below its end) broken by each kind of layer
+    from paduav_control.core.params import load_params, load_tree
+    from paduav_control.core.scenarios import parameter_layers
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('/**:\n  ros__parameters:\n    control: {force_taper_end_deg: 30.0}\n')
+    # THEN a ParamsError (a ConfigError: every runner reports it in one line) names the layer
+    # and both keys
+    with pytest.raises(ParamsError, match=f'{bad}: control.force_taper_start_deg .45 deg. '
+                                          'must be below control.force_taper_end_deg .30 deg.'):
+        load_params(str(bad))
+    with pytest.raises(ParamsError, match='-p: control.force_taper_start_deg .130 deg.'):
+        load_tree(None, [('control.force_taper_start_deg', 130.0)])
+    with pytest.raises(ParamsError, match=f'{bad}: control.force_taper_start_deg'):
+        parameter_layers(None, [('file', str(bad))])
+    with pytest.raises(ParamsError, match='my scenario: control.force_taper_start_deg'):
+        load_tree(None, (), {'control': {'force_taper_start': 2.5}}, 'my scenario')

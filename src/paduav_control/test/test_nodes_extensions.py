@@ -57,8 +57,10 @@ def _overrides():
     params = load_params(HARDWARE)
     c = params.raw['control']
     assert c['integral_gain'] > 0.0 and c['force_management'] and c['thrust_projection']
+    assert c['torque_priority'] and c['torque_at_measured_joints']
     values = [('control.integral_gain', float(c['integral_gain'])),
-              ('control.force_management', True), ('control.thrust_projection', True)]
+              ('control.force_management', True), ('control.thrust_projection', True),
+              ('control.torque_priority', True), ('control.torque_at_measured_joints', True)]
     values += [(f'delays.{name}', 0.0) for name in STREAMS]
     return params, [Parameter(n, value=v) for n, v in values]
 
@@ -167,14 +169,18 @@ def test_node_chain_with_the_extensions_equals_the_headless_chain(setup):
     ctrl = PaduavController(params)
     phase = np.random.default_rng(7).uniform(0.0, 2.0 * math.pi, 5)
     q_d = np.array([0.0, 0.0, 0.0, 1.0])
+    torque_scaled = 0
     for k in range(STEPS):
         ns = k * PERIOD_NS
         state, ref = _inputs(k, phase, q_d)
         graph.post_step(ns, state, ref)
         graph.drain()
-        q_d = _compare(graph, ctrl, ns, state, ref).setpoint.q_d
+        out = _compare(graph, ctrl, ns, state, ref)
+        q_d = out.setpoint.q_d
+        torque_scaled += out.allocation.torque_limited
     # every extension acted: the integral moved and was frozen, the force was tapered, the
-    # thrust saturated, and projected below the allocation's
+    # torque split scaled a demand, the thrust saturated, and projected below the allocation's
+    assert torque_scaled > 0
     limit = ctrl.options.integral_hold_error
     assert np.any(np.abs(ctrl.integral_memory.z) > 1e-3)
     assert any(s.force_scale < 0.9 for s in graph.statuses)

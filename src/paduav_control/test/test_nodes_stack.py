@@ -65,7 +65,8 @@ def test_the_extensions_reach_every_node_and_a_bad_taper_is_refused_before_any_s
     assert control['force_management'] and control['thrust_projection']
     # the cross-key rule of control: is checked before a process starts (exit 2 for the CLI)
     from paduav_control.core.schema import ConfigError
-    with pytest.raises(ConfigError, match='force_taper_start_deg must be below'):
+    with pytest.raises(ConfigError, match=r'-p: control.force_taper_start_deg \(130 deg\) must be '
+                                          r'below'):
         opts('--scenario', 'case1', ros=['-p', 'control.force_taper_start_deg:=130.0'])
 
 

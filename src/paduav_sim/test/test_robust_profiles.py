@@ -54,11 +54,14 @@ def _stressed(params, gains=None):
 def test_options_follow_the_schema_and_the_paper_profile():
     opts = ControlOptions.from_tree(_params().raw)
     assert opts.integral_gain > 0.0 and opts.force_management and opts.thrust_projection
+    assert opts.torque_priority and opts.torque_at_measured_joints
     prof = _params('paper')
     assert ControlOptions.from_tree(prof.raw) == paper(opts)
     # the shipped file is the hardware profile (every runner implements the extensions)
     assert _params('shipped').raw == _params('hardware').raw
     assert (prof.gains.k_xi, prof.gains.k_p_beta, prof.gains.k_d_beta) == (2.0, 2.0, 2.0)
+    assert (prof.gains.k_xi_roll, prof.gains.k_omega_roll) == (prof.gains.k_xi,
+                                                               prof.gains.k_omega)
     with pytest.raises(ValueError, match='control.integral_gian'):
         _params(overrides=[('control.integral_gian', 0.1)])
     with pytest.raises(ValueError, match='control.force_taper_min'):
@@ -117,3 +120,27 @@ def test_integral_removes_an_unknown_30_percent_payload():
                       scenario_params={'control': {'integral_gain': 0.0}})
     assert s_p['diverged'] or np.max(tab_p['pos_err'][tab_p['t'] > 8.0]) > 1.0
     assert math.isfinite(s['rms_position_error'])
+
+
+def _tilted_hover(roll_deg, omega, duration):
+    return {'name': 'tilted_hover', 'duration': duration,
+            'initial': {'p': [0.0, 0.0, 1.0], 'roll_deg': roll_deg, 'omega': list(omega)},
+            'reference': {'position': {'type': 'hold', 'p': [0.0, 0.0, 1.0]},
+                          'pitch': {'type': 'constant', 'value_deg': 0.0},
+                          'yaw': {'type': 'constant', 'value_deg': 0.0}}}
+
+
+def test_roll_first_torque_split_levels_a_tilted_start_that_spins_in_yaw():
+    # GIVEN a hover from a 60 deg roll with 1.7 rad/s of yaw rate: stopping the yaw needs about
+    # ten times the 2 x 0.5 N m of yaw torque the level subplanes have
+    mapping = _tilted_hover(60.0, (-1.7, 1.7, 1.7), 5.0)
+    params = _params()
+    # WITH the shipped torque split (roll before yaw) THEN the vehicle levels and stays near
+    s, tab = scenario.run(dict(mapping), 'singularity_free', params)
+    assert not s['diverged'] and s['max_position_error'] < 3.0      # measured: 2.15 m
+    assert np.max(tab['att_err'][tab['t'] >= 3.5]) < 5.0            # deg
+    # WITHOUT it (eq. 63 clipped per axis) the yaw demand turns into roll of the wrong sign:
+    # measured, it diverges (5 m) at 1.3 s
+    clipped = dict(mapping, params={'control': {'torque_priority': False}})
+    s_c, _ = scenario.run(clipped, 'singularity_free', params)
+    assert s_c['diverged'] or s_c['max_position_error'] > 2.0 * s['max_position_error']

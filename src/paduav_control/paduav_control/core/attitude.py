@@ -77,6 +77,15 @@ def hybrid_representative(xi0, prev, delta):
     return xi0, False
 
 
+def _axis_gains(name, value):
+    """A gain as its 3 per-axis values (x, y, z), each > 0 and finite; ValueError otherwise."""
+    vals = np.broadcast_to(np.asarray(value, dtype=float), (3,))
+    if not np.all((vals > 0.0) & np.isfinite(vals)):
+        raise ValueError(f'{name} must be > 0 and finite (a float or 3 per-axis values), '
+                         f'got {value!r}')
+    return tuple(float(k) for k in vals)
+
+
 def residual_inertia(vehicle):
     """Residual inertia M_res (3,3) [kg m^2] of the decoupled main-body rotation (eqs. 52-54).
 
@@ -116,9 +125,20 @@ class HybridAttitudeController:
     Parameters
     ----------
     M_res : (3,3) or (3,) residual inertia [kg m^2] (see :func:`residual_inertia`)
-    k_xi : float, attitude gain [1/s^2] (> 0, scaled by M_res)
-    k_omega : float, rate gain [1/s] (> 0)
+    k_xi : float or (3,), attitude gain [1/s^2] (> 0, scaled by M_res); (3,): per body axis
+        (x, y, z), a diagonal K_xi
+    k_omega : float or (3,), rate gain [1/s] (> 0), likewise
     delta : float, hysteresis width of the jump set [rad], 0 < delta < pi
+
+    Notes
+    -----
+    Per-axis gains: ``a = -K_xi xi_e - K_omega omega_e + ...`` with diagonal ``K_xi``,
+    ``K_omega``. Linearised at ``xi_e = 0`` (``xi_e_dot = omega_e``) each body axis is the
+    decoupled ``s^2 + k_omega,j s + k_xi,j``, so the error is locally exponentially stable for
+    any positive gains. The Lyapunov argument of the module docstring (``J_a(xi)^T xi = xi``)
+    needs ``K_xi = k_xi I``: with unequal gains ``V_dot`` has the extra term
+    ``omega_e^T (J_a^T - I) K_xi xi_e``, of second order in the error; large errors are checked
+    by closed-loop tests instead (docs/conventions.md, "Attitude gains").
     """
 
     def __init__(self, M_res, k_xi, k_omega, delta):
@@ -134,18 +154,17 @@ class HybridAttitudeController:
         self.set_gains(k_xi, k_omega, delta)
 
     def set_gains(self, k_xi=None, k_omega=None, delta=None):
-        """Set any of k_xi [1/s^2], k_omega [1/s] (> 0) and delta [rad] (0 < delta < pi)."""
-        if k_xi is not None:
-            if not float(k_xi) > 0.0:
-                raise ValueError('k_xi must be > 0')
-            self.k_xi = float(k_xi)
-        if k_omega is not None:
-            if not float(k_omega) > 0.0:
-                raise ValueError('k_omega must be > 0')
-            self.k_omega = float(k_omega)
+        """Set any of k_xi [1/s^2], k_omega [1/s] and delta [rad].
+
+        The gains are > 0, each a float or one per body axis (x, y, z); 0 < delta < pi. A bad
+        value raises ValueError and changes nothing.
+        """
+        kx = self.k_xi if k_xi is None else _axis_gains('k_xi', k_xi)
+        kw = self.k_omega if k_omega is None else _axis_gains('k_omega', k_omega)
+        if delta is not None and not 0.0 < float(delta) < math.pi:
+            raise ValueError('delta must be in (0, pi)')
+        self.k_xi, self.k_omega = kx, kw
         if delta is not None:
-            if not 0.0 < float(delta) < math.pi:
-                raise ValueError('delta must be in (0, pi)')
             self.delta = float(delta)
 
     def initial_memory(self):
@@ -166,10 +185,10 @@ class HybridAttitudeController:
         kx, kw = self.k_xi, self.k_omega
         wdd = _mtv(R_e, omega_dot_d)                         # R_e^T omega_dot_d
         c = _cross(omega, w)
-        # a = -k_xi xi_e - k_omega omega_e + R_e^T omega_dot_d - omega x (R_e^T omega_d)
-        a = (-kx * xi[0] - kw * omega_e[0] + wdd[0] - c[0],
-             -kx * xi[1] - kw * omega_e[1] + wdd[1] - c[1],
-             -kx * xi[2] - kw * omega_e[2] + wdd[2] - c[2])
+        # a = -K_xi xi_e - K_omega omega_e + R_e^T omega_dot_d - omega x (R_e^T omega_d)
+        a = (-kx[0] * xi[0] - kw[0] * omega_e[0] + wdd[0] - c[0],
+             -kx[1] * xi[1] - kw[1] * omega_e[1] + wdd[1] - c[1],
+             -kx[2] * xi[2] - kw[2] * omega_e[2] + wdd[2] - c[2])
         # tau_b,d = M_res a + omega x (M_res omega), each row summed left to right
         Ma, Mw = _mv(self.M, a), _mv(self.M, omega)
         ox, oy, oz = omega

@@ -29,7 +29,7 @@ import numpy as np
 from .allocation import AllocationMemory, BaselineAllocator, FlatnessAllocator
 from .attitude import AttitudeMemory, HybridAttitudeController, residual_inertia
 from .errors import all_finite, finite_float, floats, InvalidInput, NumericalError
-from .extensions import commanded_force, commanded_thrust, integral_hold
+from .extensions import commanded_force, commanded_thrust, integral_hold, torque_joint_angles
 from .filters import clip_abs
 from .integral import IntegralMemory, PositionIntegral
 from .joint import JointTracker
@@ -222,13 +222,18 @@ class PaduavController:
                              f'got {allocation!r}')
         self.allocation_name = allocation
         self.M_res = residual_inertia(v)
-        self.attitude = HybridAttitudeController(self.M_res, g.k_xi, g.k_omega,
-                                                 g.hysteresis_delta)
-        self.thrust = ThrustAllocator(v.arm_length, v.thrust_max, method=thrust_method,
-                                      beta_dot_filter_tau=g.beta_dot_filter_tau,
-                                      reg_weight=g.thrust_reg_weight)
-        self.joint = JointTracker(g.k_p_beta, g.k_d_beta)
+        # per body axis (x, y, z): the roll axis has gains of its own (docs/conventions.md,
+        # "Attitude gains")
+        self.attitude = HybridAttitudeController(
+            self.M_res, (g.k_xi_roll, g.k_xi, g.k_xi), (g.k_omega_roll, g.k_omega, g.k_omega),
+            g.hysteresis_delta)
         self.torque_max = tuple(float(c) for c in v.torque_max)
+        self.thrust = ThrustAllocator(
+            v.arm_length, v.thrust_max, method=thrust_method,
+            beta_dot_filter_tau=g.beta_dot_filter_tau, reg_weight=g.thrust_reg_weight,
+            torque_limits=((self.torque_max[0], self.torque_max[2])
+                           if self.options.torque_priority else None))
+        self.joint = JointTracker(g.k_p_beta, g.k_d_beta)
         self.thrust_max = float(v.thrust_max)
         self.reset()
 
@@ -284,11 +289,12 @@ class PaduavController:
         # core.extensions (beyond the paper): force management, the error for the anti-windup
         F0_cmd, _, att_err = commanded_force(o, F0, R, R0d, self.integral.enabled)
         tmem = self.thrust_memory or self.thrust.initial_memory(beta)
-        split, tmem = self.thrust.allocate(F0_cmd[0], F0_cmd[2], tau, tmem, dt)  # Algorithm 1
+        split, tmem = self.thrust.allocate(F0_cmd[0], F0_cmd[2], tau, tmem, dt,
+                                           torque_joint_angles(o, beta))       # Algorithm 1
         thrusts = tuple([commanded_thrust(o, split.thrust[i], beta[i], split.beta_d[i])
                          for i in (0, 1)])
         torques = []
-        torque_sat = False
+        torque_sat = split.torque_scale != (1.0, 1.0)       # scaled within the limits
         for i in (0, 1):
             tau_y = self.joint.torque(beta[i], beta_dot[i], split.beta_d[i],
                                       split.beta_dot_d[i])                           # eq. 64

@@ -10,6 +10,10 @@ each part of it (docs/node_stack.md, "Extensions beyond the paper"):
   and the attitude error angle the integral's anti-windup needs;
 - :func:`commanded_thrust` (joint trackers): a subplane's thrust, with ``thrust_projection``
   :func:`~paduav_control.core.force_management.project_thrust`;
+- :func:`torque_joint_angles` (attitude controller): the joint angles eq. 63 maps the body
+  torque at, the measured ones with ``torque_at_measured_joints`` (``torque_priority`` is a
+  limit of the thrust allocator, set where the chain is built:
+  :class:`~paduav_control.core.controller.PaduavController`);
 - :func:`integral_hold` (position controller): whether the integral of this step is frozen
   (:meth:`~paduav_control.core.integral.PositionIntegral.update` ``hold``): the thrust was
   saturated or the attitude error exceeds ``integral_hold_error``.
@@ -65,3 +69,11 @@ def integral_hold(options, thrust_saturated, attitude_error):
     attitude_error : float, attitude error angle of the step [rad] (:func:`commanded_force`)
     """
     return bool(thrust_saturated) or attitude_error > options.integral_hold_error
+
+
+def torque_joint_angles(options, beta):
+    """The joint angles eq. 63 maps the body torque at (None: Algorithm 1's beta_d, the paper).
+
+    ``beta`` (the measured, delayed joint angles [rad]) with ``torque_at_measured_joints``.
+    """
+    return beta if options.torque_at_measured_joints else None

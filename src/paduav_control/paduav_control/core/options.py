@@ -2,7 +2,8 @@
 
 The keys, units and ranges are declared once, in ``core.schema.CONTROL``; this dataclass is the
 validated section as the controller uses it. Each option has the paper's behaviour one setting
-away (:func:`paper`: integral gain 0, force management and thrust projection off). The shipped
+away (:func:`paper`: integral gain 0, force management, thrust projection and the torque
+split's priority and measured joint angles off). The shipped
 file holds the defaults chosen for real hardware; ``config/profiles/paper.yaml`` sets them (and
 the paper's joint and attitude gains) back. Derivations: docs/conventions.md, "Beyond the
 paper".
@@ -26,6 +27,9 @@ class ControlOptions:
     force_taper_start, force_taper_end : float, taper start and end [rad], start < end
     force_taper_min : float, scale at and beyond force_taper_end [-], in [0, 1]
     thrust_projection : bool, each thrust times max(0, cos(beta - beta_d))
+    torque_priority : bool, eq. 63 within the subplane torque limits, roll before yaw
+        (core.torque_split)
+    torque_at_measured_joints : bool, eq. 63 at the measured joint angles instead of beta_d
     """
 
     integral_gain: float
@@ -37,6 +41,8 @@ class ControlOptions:
     force_taper_end: float
     force_taper_min: float
     thrust_projection: bool
+    torque_priority: bool
+    torque_at_measured_joints: bool
 
     def __post_init__(self):
         if not self.force_taper_start < self.force_taper_end:
@@ -59,4 +65,5 @@ class ControlOptions:
 
 def paper(options):
     """``options`` with every extension off: the paper's controller (eqs. 31-35, 55, 64)."""
-    return replace(options, integral_gain=0.0, force_management=False, thrust_projection=False)
+    return replace(options, integral_gain=0.0, force_management=False, thrust_projection=False,
+                   torque_priority=False, torque_at_measured_joints=False)

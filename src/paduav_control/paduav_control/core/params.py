@@ -69,6 +69,8 @@ class Gains:
     k_v: float = _from_file('gains', 'k_v')                      # 1/s
     k_xi: float = _from_file('gains', 'k_xi')                    # 1/s^2
     k_omega: float = _from_file('gains', 'k_omega')              # 1/s
+    k_xi_roll: float = _from_file('gains', 'k_xi_roll')          # 1/s^2, body x axis
+    k_omega_roll: float = _from_file('gains', 'k_omega_roll')    # 1/s, body x axis
     k_p_beta: float = _from_file('gains', 'k_p_beta')            # N m / rad
     k_d_beta: float = _from_file('gains', 'k_d_beta')            # N m s / rad
     hysteresis_delta: float = _from_file('gains', 'hysteresis_delta')  # rad
@@ -232,7 +234,24 @@ def apply_overrides(tree, overrides, source='--ros-args -p'):
             raise ParamsError(f'{source} {name}: {_strip(exc, name)}') from exc
         checked = key.check(value, f'{source} {name}')
         set_dotted(out, name[:-4] if key.deg else name, checked)
-    return out
+    return check_rules(out, source) if overrides else out
+
+
+def check_rules(tree, source=''):
+    """The schema's cross-key rule on a validated tree (radians); returns ``tree``.
+
+    ``control.force_taper_start_deg`` must be below ``control.force_taper_end_deg``
+    (:class:`~paduav_control.core.options.ControlOptions`). Checked after each layer, so the
+    :class:`ParamsError` names the layer (file, scenario, ``-p``) that broke it.
+    """
+    c = tree.get('control') or {}
+    start, end = c.get('force_taper_start'), c.get('force_taper_end')
+    if start is not None and end is not None and not start < end:
+        where = f'{source}: ' if source else ''
+        raise ParamsError(f'{where}control.force_taper_start_deg ({math.degrees(start):g} deg) '
+                          f'must be below control.force_taper_end_deg '
+                          f'({math.degrees(end):g} deg)')
+    return tree
 
 
 def _strip(exc, name):
@@ -249,9 +268,10 @@ def load_tree(path=None, overrides=(), scenario_params=None, scenario_source='')
     """
     tree = copy.deepcopy(default_tree())
     if path is not None and os.path.abspath(path) != os.path.abspath(default_config_path()):
-        tree = merge(tree, validate_params(read_parameter_file(path), path, partial=True))
+        tree = check_rules(merge(tree, validate_params(read_parameter_file(path), path,
+                                                       partial=True)), path)
     if scenario_params:
-        tree = merge(tree, scenario_params)
+        tree = check_rules(merge(tree, scenario_params), scenario_source or 'scenario params')
     return apply_overrides(tree, overrides)
 
 
@@ -269,7 +289,7 @@ def params_from_tree(tree):
     Sections or keys missing from ``tree`` are taken from ``config/paduav.yaml``; values are
     checked against the schema (an error names the key).
     """
-    full = merge(default_tree(), tree)
+    full = check_rules(merge(default_tree(), tree))
     for name in ('vehicle', 'gains'):
         validate(_as_written(full[name], PARAMS_SCHEMA[name]), PARAMS_SCHEMA[name], '', name)
     return PaduavParams(vehicle=VehicleParams(**_values(VehicleParams, full['vehicle'])),

@@ -14,6 +14,7 @@ import numpy as np
 from . import reference as refgen
 from .params import (
     apply_overrides,
+    check_rules,
     default_config_path,
     load_tree,
     params_from_tree,
@@ -160,7 +161,8 @@ def parameter_layers(config, ros_overrides, source='--ros-args'):
     overrides = []
     for kind, text in ros_overrides:
         if kind == 'file':
-            tree = merge(tree, validate_params(read_parameter_file(text), text, partial=True))
+            tree = check_rules(merge(tree, validate_params(read_parameter_file(text), text,
+                                                           partial=True)), text)
         else:
             overrides.append(parse_override(text, f'{source} -p'))
     if overrides:

@@ -60,6 +60,8 @@ GAINS = {
     'k_v': _pos('1/s', 'velocity gain (eq. 55)'),
     'k_xi': _pos('1/s^2', 'attitude gain (scaled by M_res, eq. 55)'),
     'k_omega': _pos('1/s', 'angular-rate gain (eq. 55)'),
+    'k_xi_roll': _pos('1/s^2', 'attitude gain of the body x (roll) axis (scaled by M_res)'),
+    'k_omega_roll': _pos('1/s', 'angular-rate gain of the body x (roll) axis'),
     'k_p_beta': _pos('N m/rad', 'joint angle gain (eq. 64)'),
     'k_d_beta': _pos('N m s/rad', 'joint rate gain (eq. 64)'),
     'hysteresis_delta': _pos('rad', 'hysteresis width delta of the hybrid jump set '
@@ -102,6 +104,10 @@ CONTROL = {   # extensions beyond the paper (core.options, docs/conventions.md "
                            0.0, math.pi, low_open=True, deg=True),
     'force_taper_min': Key(FLOAT, '', 'force scale at large attitude errors', 0.0, 1.0),
     'thrust_projection': Key(BOOL, '', 'each thrust times max(0, cos(beta - beta_d))'),
+    'torque_priority': Key(BOOL, '', 'eq. 63 within the subplane torque limits, roll before '
+                           'yaw (scaled, not clipped per axis)'),
+    'torque_at_measured_joints': Key(BOOL, '', 'eq. 63 at the measured joint angles instead '
+                                     'of beta_d'),
 }
 
 SIM = {

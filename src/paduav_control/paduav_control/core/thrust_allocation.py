@@ -24,7 +24,9 @@ from the forward map of eq. 45 (``core.actuation.body_wrench``; docs/conventions
    SciPy ``minimize_scalar`` costs ~100 us per call, too slow for the 50 us control step.
 3. eq. 57: ``T_i = hypot(T_ix, T_iz)``; when ``T_i < thrust_eps`` the previous angle is held.
 4. eq. 63: ``(tau_1x, tau_2x, tau_1z, tau_2z) = A^+ (tau_b,x, tau_b,z)``, ``A^+ = A^T / 2``
-   (exact, ``A A^T = 2 I``), evaluated at the commanded ``beta_d``.
+   (exact, ``A A^T = 2 I``), evaluated at the commanded ``beta_d`` or at the joint angles the
+   caller passes, and with ``torque_limits`` roll before yaw within the subplane torque limits
+   (:func:`paduav_control.core.torque_split.split_torque`; both beyond the paper).
 5. Saturation: ``T_i > T_max`` is scaled down to ``T_max`` keeping ``beta_i,d``; reported in
    ``saturated`` / ``saturated_each`` / ``thrust_unclipped``, never silent.
 
@@ -41,6 +43,7 @@ import numpy as np
 from .errors import finite_float, finite_floats, InvalidInput
 from .filters import lowpass_derivative
 from .so3 import wrap_pi
+from .torque_split import split_torque
 
 
 def _z2():
@@ -61,6 +64,8 @@ class ThrustAllocation:
     saturated_each : (2,) bool
     thrust_unclipped : (2,) thrust before clipping [N]
     T_x, T_z : (2,) components T_ix, T_iz [N, body] before clipping
+    torque_scale : (mu, lambda), roll and yaw scales of the torque split [-] (1, 1: the
+        demanded body torque within the subplane limits; core.torque_split)
     """
 
     thrust: np.ndarray = _z2()
@@ -73,6 +78,12 @@ class ThrustAllocation:
     thrust_unclipped: np.ndarray = _z2()
     T_x: np.ndarray = _z2()
     T_z: np.ndarray = _z2()
+    torque_scale: tuple = (1.0, 1.0)
+
+    @property
+    def torque_limited(self):
+        """True when the torque split scaled the roll or yaw demand down (core.torque_split)."""
+        return self.torque_scale[0] < 1.0 or self.torque_scale[1] < 1.0
 
     @classmethod
     def from_split(cls, split):
@@ -82,7 +93,7 @@ class ThrustAllocation:
                    beta_dot_d=np.array(split.beta_dot_d), tau_x=np.array(split.tau_x),
                    tau_z=np.array(split.tau_z), saturated=sat[0] or sat[1], saturated_each=sat,
                    thrust_unclipped=np.array(split.thrust_unclipped), T_x=np.array(split.T_x),
-                   T_z=np.array(split.T_z))
+                   T_z=np.array(split.T_z), torque_scale=tuple(split.torque_scale))
 
 
 class ThrustSplit(NamedTuple):
@@ -97,6 +108,7 @@ class ThrustSplit(NamedTuple):
     saturated : bool, T_i clipped to T_max
     thrust_unclipped : T_i before clipping [N]
     T_x, T_z : components T_ix, T_iz [N, body] before clipping
+    torque_scale : (mu, lambda), roll and yaw scales of the torque split [-]
     """
 
     thrust: tuple
@@ -108,6 +120,7 @@ class ThrustSplit(NamedTuple):
     thrust_unclipped: tuple
     T_x: tuple
     T_z: tuple
+    torque_scale: tuple
 
 
 class ThrustMemory(NamedTuple):
@@ -299,10 +312,13 @@ class ThrustAllocator:
     beta_dot_filter_tau : float, low-pass time constant of beta_dot_d [s] (0 = raw difference)
     thrust_eps : float, thrust below which the previous angle is held [N]
     reg_weight : float, rho of the regularising term (module docstring)
+    torque_limits : (L_x, L_z) or None, subplane roll and yaw torque limits [N m] within which
+        eq. 63 keeps roll before yaw (``control.torque_priority``); None: eq. 63 as in the
+        paper, clipped by the caller
     """
 
     def __init__(self, arm_length, thrust_max, method='min_dbeta', beta_dot_filter_tau=0.02,
-                 thrust_eps=1e-6, reg_weight=1e-2):
+                 thrust_eps=1e-6, reg_weight=1e-2, torque_limits=None):
         if method not in ('min_dbeta', 'equal_split'):
             raise ValueError(f"method must be 'min_dbeta' or 'equal_split', got {method!r}")
         self.arm_length = float(arm_length)
@@ -311,6 +327,18 @@ class ThrustAllocator:
         self.method = method
         self.thrust_max = self.beta_dot_filter_tau = self.thrust_eps = self.reg_weight = None
         self.set_limits(thrust_max, beta_dot_filter_tau, thrust_eps, reg_weight)
+        self.torque_limits = None
+        self.set_torque_limits(torque_limits)
+
+    def set_torque_limits(self, limits):
+        """``(L_x, L_z)`` [N m], both > 0 and finite, or None (module docstring, step 4)."""
+        if limits is None:
+            self.torque_limits = None
+            return
+        lx, lz = (float(x) for x in limits)
+        if not (0.0 < lx < float('inf') and 0.0 < lz < float('inf')):
+            raise ValueError(f'torque limits must be > 0 and finite, got {limits!r}')
+        self.torque_limits = (lx, lz)
 
     def set_limits(self, thrust_max=None, beta_dot_filter_tau=None, thrust_eps=None,
                    reg_weight=None):
@@ -341,10 +369,12 @@ class ThrustAllocator:
         """Memory before the first call; ``beta`` (2,) [rad] seeds the continuity (measured)."""
         return ThrustMemory(beta=(float(beta[0]), float(beta[1])))
 
-    def allocate(self, fx, fz, tau_b, memory, dt):
+    def allocate(self, fx, fz, tau_b, memory, dt, joint_angles=None):
         """Algorithm 1 on floats: (F_b,x, F_b,z) [N], tau_b 3-tuple [N m] -> (ThrustSplit, memory).
 
-        No input checks (:meth:`update` and ``PaduavController.update`` check).
+        ``joint_angles`` (2-tuple [rad]) are the angles eq. 63 maps the torque at (None: the
+        new beta_d, the paper). No input checks (:meth:`update` and ``PaduavController.update``
+        check).
         """
         tbx, tby, tbz = tau_b
         d = self.arm_length
@@ -368,18 +398,17 @@ class ThrustAllocator:
             beta_dot = memory.beta_dot
         else:
             beta_dot = (0.0, 0.0)
-        # eq. 63: (tau_ix, tau_iz) = A^+ (tau_b,x, tau_b,z), A^+ = A^T / 2, at beta_d
-        c1, s1 = math.cos(beta[0]), math.sin(beta[0])
-        c2, s2 = math.cos(beta[1]), math.sin(beta[1])
-        tau_x = (0.5 * (c1 * tbx - s1 * tbz), 0.5 * (c2 * tbx - s2 * tbz))
-        tau_z = (0.5 * (s1 * tbx + c1 * tbz), 0.5 * (s2 * tbx + c2 * tbz))
+        # eq. 63: (tau_ix, tau_iz) = A^+ (tau_b,x, tau_b,z), A^+ = A^T / 2, at beta_d (or the
+        # angles given), roll before yaw within the torque limits (core.torque_split)
+        tau_x, tau_z, scale = split_torque(tbx, tbz, beta if joint_angles is None
+                                           else joint_angles, self.torque_limits)
         # ThrustSplit(thrust, beta_d, beta_dot_d, tau_x, tau_z, saturated, thrust_unclipped,
-        # T_x, T_z)
+        # T_x, T_z, torque_scale)
         split = ThrustSplit((min(T[0], tmax), min(T[1], tmax)), beta, beta_dot, tau_x, tau_z,
-                            (T[0] > tmax, T[1] > tmax), T, T_x, T_z)
+                            (T[0] > tmax, T[1] > tmax), T, T_x, T_z, scale)
         return split, ThrustMemory(beta, beta_dot, True, it)
 
-    def update(self, force_body, tau_b, memory, dt):
+    def update(self, force_body, tau_b, memory, dt, joint_angles=None):
         """Allocate a body wrench (Algorithm 1).
 
         Parameters
@@ -389,6 +418,8 @@ class ThrustAllocator:
         tau_b : (3,) desired body torque [N m, body]
         memory : ThrustMemory or None (``initial_memory(beta_measured)`` at start)
         dt : float, time since the previous call [s]
+        joint_angles : (2,) or None, the joint angles [rad] eq. 63 maps the torque at (None:
+            beta_d; ``control.torque_at_measured_joints`` passes the measured ones)
 
         Returns
         -------
@@ -406,5 +437,7 @@ class ThrustAllocator:
             memory = self.initial_memory()
         elif not isinstance(memory, ThrustMemory):
             raise InvalidInput('thrust allocation memory must be a ThrustMemory')
-        split, mem = self.allocate(fb[0], fb[2], tb, memory, dt)
+        if joint_angles is not None:
+            joint_angles = finite_floats('joint_angles', joint_angles, 2)
+        split, mem = self.allocate(fb[0], fb[2], tb, memory, dt, joint_angles)
         return ThrustAllocation.from_split(split), mem

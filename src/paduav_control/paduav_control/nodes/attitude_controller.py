@@ -9,7 +9,10 @@ singularity-free thrust allocation (eqs. 56-63,
 Between the two, force management (``control.force_management``, beyond the paper,
 :func:`paduav_control.core.extensions.commanded_force`): the body force Algorithm 1 receives is
 the setpoint's F0 projected onto the body x-z plane of the measured (delayed) attitude and
-tapered by the attitude error.
+tapered by the attitude error. Inside Algorithm 1, the torque split of eq. 63
+(:mod:`paduav_control.core.torque_split`): within ``vehicle.torque_max``, roll before yaw
+(``control.torque_priority``), at the measured (delayed) joint angles
+(``control.torque_at_measured_joints``); a scaled torque counts as ``torque_saturated``.
 
 Inputs: ``/paduav/attitude_setpoint`` (paduav_msgs/AttitudeSetpoint) and ``/paduav/odom``
 (nav_msgs/Odometry; q delayed by ``delays.attitude``, omega by ``delays.angular_velocity``).
@@ -30,7 +33,7 @@ from sensor_msgs.msg import JointState
 
 from paduav_control.core import so3
 from paduav_control.core.errors import InvalidInput
-from paduav_control.core.extensions import commanded_force
+from paduav_control.core.extensions import commanded_force, torque_joint_angles
 from paduav_control.core.types import AllocationStatus, SubplaneCommand
 from paduav_control.nodes.base_node import PaduavNode
 from paduav_control.nodes.conversions import (
@@ -55,10 +58,11 @@ from paduav_msgs.msg import (
 
 SPECS = vehicle_specs() + gain_specs() + [
     delay_spec('attitude'), delay_spec('angular_velocity'),
-    delay_spec('joint_angle'),   # the seed of the allocation continuity
+    delay_spec('joint_angle'),   # the allocation's continuity seed and eq. 63's joint angles
     *schema_specs('nodes.thrust_method'),
     *schema_specs('control.force_management', 'control.force_taper_start_deg',
-                  'control.force_taper_end_deg', 'control.force_taper_min'),
+                  'control.force_taper_end_deg', 'control.force_taper_min',
+                  'control.torque_priority', 'control.torque_at_measured_joints'),
     # its period is the time step of the first step and of a step whose stamp does not advance
     *schema_specs('sim.control_rate_hz', read_only=True),
 ]
@@ -175,7 +179,8 @@ class AttitudeControllerNode(PaduavNode):
             force, scale, error = commanded_force(
                 self._options, sp.force_body, so3.quat_to_matrix_flat(tuple(q.tolist())),
                 so3.quat_to_matrix_flat(tuple(sp.q_d.tolist())))
-            alloc, alloc_memory = self._alloc.update(force, tau_b, alloc_memory, dt)
+            alloc, alloc_memory = self._alloc.update(
+                force, tau_b, alloc_memory, dt, torque_joint_angles(self._options, beta))
         except InvalidInput as exc:
             self.count('core_rejected')
             self.get_logger().warn(f'attitude controller: {exc}', throttle_duration_sec=1.0)
@@ -190,7 +195,7 @@ class AttitudeControllerNode(PaduavNode):
                                              alloc.beta_dot_d[k])
             tau_x, sat_x = clip_symmetric(float(alloc.tau_x[k]), tmx)
             tau_z, sat_z = clip_symmetric(float(alloc.tau_z[k]), tmz)
-            if sat_x or sat_z:
+            if sat_x or sat_z or alloc.torque_limited:     # clipped, or scaled (torque_priority)
                 self.count('torque_saturated')
             cmd = SubplaneCommand(
                 subplane=k + 1, thrust=float(alloc.thrust[k]),
