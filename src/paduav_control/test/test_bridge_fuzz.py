@@ -85,15 +85,14 @@ def _fuzz_frames(rng, count, target_sysid):
 
 def test_fuzz_bridge_keeps_running_and_state():
     lb = Loopback()
+    stop = [False]
     try:
         assert lb.wait_up(30.0), 'links did not come up'   # generous: an event, not a speed
         br, sims = lb.bridge, lb.sims
         cmd = {i: SubplaneCommand(subplane=i, thrust=16.0, torque=np.zeros(3)) for i in (1, 2)}
-        stop = [False]
 
-        def controller():
-            end = time.monotonic() + 120.0
-            while not stop[0] and time.monotonic() < end:
+        def controller():          # until the test stops it: no wall-clock end to outlive
+            while not stop[0]:
                 for i in (1, 2):
                     br.submit_command(cmd[i])
                 time.sleep(0.02)
@@ -131,7 +130,9 @@ def test_fuzz_bridge_keeps_running_and_state():
                 time.sleep(0.002)                   # let the bridge drain its socket
         t_total = time.monotonic() - t_start
         t_check = time.monotonic()
-        assert wait_for(lambda: len(sims[0].messages('SET_ATTITUDE_TARGET', t_check)) > 10)
+        assert wait_for(lambda: len(sims[0].messages('SET_ATTITUDE_TARGET', t_check)) > 10), (
+            f'no setpoints after the fuzz ({t_total:.1f} s): faults '
+            f'{[lk.fault for lk in br.links]}, events {[list(lk.events)[-5:] for lk in br.links]}')
         stop[0] = True
         feeder.join(2.0)
         n = IN_PROCESS_FRAMES + SOCKET_FRAMES
@@ -157,4 +158,5 @@ def test_fuzz_bridge_keeps_running_and_state():
         ok, msg = br.disarm()
         assert ok, msg
     finally:
+        stop[0] = True
         lb.close()

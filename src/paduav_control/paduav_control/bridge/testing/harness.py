@@ -52,6 +52,15 @@ BASE_TREE = {
 }
 
 
+# Loopback runs the bridge and both autopilots as threads of the test process on the wall clock.
+# On a loaded machine an autopilot's sender can stall there for longer than the shipped 0.3 s
+# silence timeout (measured: 0.35 s with the fuzz test beside 8 CPU-bound processes), and the
+# bridge then rightly latches 'silent'. Silence supervision is tested on the simulated clock
+# (``rig.Rig``, test_bridge_supervision.py); the wall-clock harness gives it the longest
+# timeout the schema allows unless a test sets its own.
+LOOPBACK_TREE = {'silence_timeout_s': 5.0}
+
+
 def sim_defaults(cfg, sub):
     """SimAutopilot arguments for subplane config ``sub``.
 
@@ -68,13 +77,13 @@ class Loopback:
     Parameters
     ----------
     tree : dict, optional
-        Overrides merged into :data:`BASE_TREE`.
+        Overrides merged into :data:`BASE_TREE` and :data:`LOOPBACK_TREE`.
     sim_kwargs : list of dict, optional
         Extra SimAutopilot arguments per subplane.
     """
 
     def __init__(self, tree=None, sim_kwargs=None):
-        self.cfg = config_from_tree(deep_update(BASE_TREE, tree))
+        self.cfg = config_from_tree(deep_update(deep_update(BASE_TREE, LOOPBACK_TREE), tree))
         self.bridge = Bridge(self.cfg)
         self.bridge.start()
         sim_kwargs = sim_kwargs or [{}, {}]
