@@ -17,7 +17,7 @@ import pytest
 rclpy = pytest.importorskip('rclpy', reason='rclpy not available: source install/setup.bash')
 paduav_msgs = pytest.importorskip('paduav_msgs.msg', reason='paduav_msgs not built')
 
-from paduav_control.bridge.testing.harness import wait_for  # noqa: E402
+from paduav_control.bridge.testing.harness import LOOPBACK_TREE, wait_for  # noqa: E402
 from paduav_control.bridge.testing.sim_autopilot import SimAutopilot  # noqa: E402
 from paduav_control.bridge.transport import free_udp_ports  # noqa: E402
 
@@ -41,6 +41,10 @@ def _start_bridge(name, ports, *params):
     cmd = [sys.executable, '-m', 'paduav_control.nodes.mavlink_bridge', '--ros-args',
            '-p', f'subplane1.url:=udpin:127.0.0.1:{ports[0]}',
            '-p', f'subplane2.url:=udpin:127.0.0.1:{ports[1]}']
+    # the autopilots are threads of this process, on the wall clock: like Loopback, no silence
+    # verdict from a loaded machine's stall (silence is tested on the simulated clock)
+    for key, value in LOOPBACK_TREE.items():
+        cmd += ['-p', f'{key}:={value}']
     for param in params:
         cmd += ['-p', param]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
