@@ -93,3 +93,28 @@ def test_a_node_started_late_is_waited_for_and_nothing_is_stale(tmp_path):
         probe.close()
         for proc in procs.values():
             proc.kill()
+
+
+def test_realtime_paces_only_once_step_0_is_answered(tmp_path):
+    """Realtime: a lost answer to step 0 is sent again before the clock starts, never held.
+
+    The failure seen under load (7 processes, two busy loops beside): the realtime clock started
+    with the graph matched, the first commands were lost to discovery, the plant held no
+    command at all (``command2 stale (age inf s sim)``) and the hover fell 5 m in 1 s. Now step
+    0 goes round like a lockstep step, re-sent until both commands are back, and the pacing
+    starts then: step 0 is taken with its own commands whatever the machine's load.
+    """
+    require_ros()
+    env = drop_output_env(tmp_path, 'joint_tracker1')
+    out = tmp_path / 'rt'
+    code, text = run_stack('--scenario', 'hover', '--duration', 1.0, '--mode', 'realtime',
+                           '--out', out, '--no-plots', env=env)
+    assert code == 0, text[-4000:]
+    assert 'test hook: dropped the output of joint_tracker1 stamped 0' in text, text[-4000:]
+    assert 'sending it again' in text and 'realtime pacing at 200 Hz (step 0 answered)' in text
+    assert 'age inf' not in text, text[-4000:]
+    summary, table = read_outputs(out)
+    counters = summary['stack_counters']
+    assert counters['startup_retries'] >= 1 and counters.get('startup_incomplete', 0) == 0
+    assert table['valid'][0] == 1.0             # step 0 with its own commands
+    assert summary['deadline']['steps'] == 200 and summary['max_position_error'] < 1.0

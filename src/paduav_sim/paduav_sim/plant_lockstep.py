@@ -13,7 +13,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from paduav_control.nodes.conversions import arrays_to_joint_state, msg_to_command, state_to_odom
-from paduav_control.nodes.timing import ns_to_stamp, sec_to_ns, steady_clock
+from paduav_control.nodes.timing import ns_to_stamp, sec_to_ns
 from paduav_control.nodes.topics import TOPICS
 
 PRIME_STAMP = -100.0  # s, stamp of the priming sample ("held since -inf")
@@ -78,10 +78,7 @@ class LockstepProtocol:
         self.get_logger().info(f'graph complete: starting the {self.mode} run')
         self.wall_start = time.monotonic()
         self._publish_prime()
-        self._publish_step()
-        if self.mode == 'realtime':
-            self._rt_timer = self.create_timer(self.dt, self._realtime_tick,
-                                               clock=steady_clock())
+        self._publish_step()   # realtime: paced once step 0 is answered (start_pacing)
 
     # ---------------------------------------------------------------- publishing
     def _publish(self, publisher, msg):
@@ -144,7 +141,10 @@ class LockstepProtocol:
             self.latest[i] = (ns, cmd)
             self.last_valid[i] = cmd
         if self.mode != 'lockstep':
-            if self._rt_waited and self._commands_current():
+            if self._rt_timer is None:
+                if self._commands_current():
+                    self.start_pacing('step 0 answered')
+            elif self._rt_waited and self._commands_current():
                 self._realtime_step(late=True)  # a late command, still applied at its stamp
             return
         if ns == self._stepped_ns:
@@ -170,6 +170,16 @@ class LockstepProtocol:
         timeout = self.p('nodes.plant.command_timeout')
         resend = self.p('nodes.plant.resend_after')
         missing = [i for i in (1, 2) if self.fresh[i] is None]
+        if self.mode != 'lockstep':
+            if self._rt_timer is not None:
+                return                          # paced: plant_realtime holds or waits
+            if now - self.wall_start >= self.p('nodes.plant.startup_timeout'):
+                self.count('startup_incomplete')
+                self.get_logger().error(
+                    f'no command for the first step after {now - self.wall_start:.1f} s '
+                    '(wall): starting the realtime run anyway')
+                self.start_pacing('startup timeout')
+                return
         if self.k == 0 and now - self.wall_start < self.p('nodes.plant.startup_timeout'):
             # First step: the graph is complete as the plant sees it, but a node's publisher
             # may not have matched its subscriber yet (discovery is not symmetric), and a

@@ -137,6 +137,7 @@ class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PlantVisualizati
         self.stage_times = StageTimes(STAGES, ('command1', 'command2'))
         self.tick_lateness = LatencyStats()  # realtime: timer tick after its scheduled time
         self._rt_waited = 0  # realtime: ticks the current step has waited for its commands
+        self._rt_timer = None  # realtime: the pacing timer, from step 0's commands on
 
         # run state
         self.k = 0
@@ -179,8 +180,9 @@ class PlantNode(LockstepProtocol, RealtimePacing, PlantOutputs, PlantVisualizati
             self._apply, self._advance = self.sitl.apply, self.sitl.advance
         clock = steady_clock()
         self._start_timer = self.create_timer(0.05, self._try_start, clock=clock)
-        if self.mode == 'lockstep':
-            self._watchdog = self.create_timer(0.02, self._check_timeout, clock=clock)
+        # lockstep: command pairing, re-send and timeout; realtime: step 0's re-send until the
+        # loop has answered once (the pacing starts then, plant_realtime)
+        self._watchdog = self.create_timer(0.02, self._check_timeout, clock=clock)
         self._heartbeat_timer = self.create_timer(self.p('nodes.plant.heartbeat_period'),
                                                   self._heartbeat, clock=clock)
         self.get_logger().info(

@@ -24,6 +24,8 @@ commands, WARN when the end-to-end p99 exceeds ``nodes.plant.latency_budget``.
 import math
 import time
 
+from paduav_control.nodes.timing import steady_clock
+
 # Outputs of the loop timed from the state's publication (StageTimes), in the order of the
 # chain: reference node, position_controller, flatness_allocation, attitude_controller (its
 # body wrench is published after both allocations), joint trackers.
@@ -39,6 +41,19 @@ class RealtimePacing:
         """True when the newest command of both subplanes is stamped with the current step."""
         return all(self.latest[i] is not None and self.latest[i][0] == self.current_ns
                    for i in (1, 2))
+
+    def start_pacing(self, why):
+        """Start the realtime timer: from here on the plant keeps the control period.
+
+        Step 0 is published like a lockstep step and sent again until both of its commands are
+        back (discovery on a loaded machine can lose the first messages; a run that started
+        its clock before the loop had answered once held no command at all and fell). The
+        clock starts then, so step 0 is taken at the first tick; ``startup_timeout`` bounds
+        the wait (then it starts anyway, reported).
+        """
+        self.wall_start = time.monotonic()
+        self._rt_timer = self.create_timer(self.dt, self._realtime_tick, clock=steady_clock())
+        self.get_logger().info(f'realtime pacing at {1.0 / self.dt:g} Hz ({why})')
 
     def _realtime_tick(self):
         """Timer tick: apply the current step with its own commands, or wait, or hold."""
