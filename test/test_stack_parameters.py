@@ -52,6 +52,13 @@ def test_running_node_validates_parameter_changes():
         assert not result.successful and desc.read_only
         result, _ = _set(probe, 'attitude_controller', 'gains.hysteresis_delta', 4.0)
         assert not result.successful and 'gains.hysteresis_delta' in result.reason
+        # the cross-key rule (core.options.taper_rule_error), the same words as at the YAML
+        result, _ = _set(probe, 'attitude_controller', 'control.force_taper_start_deg', 130.0)
+        assert not result.successful
+        assert ('control.force_taper_start_deg (130 deg) must be below '
+                'control.force_taper_end_deg (120 deg)') in result.reason, result.reason
+        result, _ = _set(probe, 'attitude_controller', 'control.force_taper_start_deg', 50.0)
+        assert result.successful, result.reason
         assert proc.proc.poll() is None, proc.text
     finally:
         probe.close()

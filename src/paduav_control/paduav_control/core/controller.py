@@ -294,7 +294,7 @@ class PaduavController:
         thrusts = tuple([commanded_thrust(o, split.thrust[i], beta[i], split.beta_d[i])
                          for i in (0, 1)])
         torques = []
-        torque_sat = split.torque_scale != (1.0, 1.0)       # scaled within the limits
+        torque_sat = split.torque_limited                    # scaled within the limits
         for i in (0, 1):
             tau_y = self.joint.torque(beta[i], beta_dot[i], split.beta_d[i],
                                       split.beta_dot_d[i])                           # eq. 64

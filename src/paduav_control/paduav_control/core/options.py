@@ -10,6 +10,25 @@ paper".
 """
 
 from dataclasses import dataclass, fields, replace
+import math
+
+
+def taper_rule_error(start, end):
+    """The one cross-key rule of ``control``: the force taper starts below its end.
+
+    Parameters
+    ----------
+    start, end : float, ``force_taper_start`` and ``force_taper_end`` [rad]
+
+    Returns
+    -------
+    str or None
+        ``None`` when ``start < end``, else the reason, in the degrees the keys are written in.
+    """
+    if start < end:
+        return None
+    return (f'control.force_taper_start_deg ({math.degrees(start):g} deg) must be below '
+            f'control.force_taper_end_deg ({math.degrees(end):g} deg)')
 
 
 @dataclass(frozen=True)
@@ -45,10 +64,9 @@ class ControlOptions:
     torque_at_measured_joints: bool
 
     def __post_init__(self):
-        if not self.force_taper_start < self.force_taper_end:
-            raise ValueError('control.force_taper_start_deg must be below '
-                             f'control.force_taper_end_deg, got {self.force_taper_start!r} '
-                             f'>= {self.force_taper_end!r} rad')
+        reason = taper_rule_error(self.force_taper_start, self.force_taper_end)
+        if reason is not None:
+            raise ValueError(reason)
 
     @classmethod
     def from_tree(cls, tree):

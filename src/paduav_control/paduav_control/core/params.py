@@ -17,6 +17,7 @@ import re
 import numpy as np
 import yaml
 
+from .options import taper_rule_error
 from .schema import (
     ConfigError,
     flatten,
@@ -246,11 +247,9 @@ def check_rules(tree, source=''):
     """
     c = tree.get('control') or {}
     start, end = c.get('force_taper_start'), c.get('force_taper_end')
-    if start is not None and end is not None and not start < end:
-        where = f'{source}: ' if source else ''
-        raise ParamsError(f'{where}control.force_taper_start_deg ({math.degrees(start):g} deg) '
-                          f'must be below control.force_taper_end_deg '
-                          f'({math.degrees(end):g} deg)')
+    reason = None if start is None or end is None else taper_rule_error(start, end)
+    if reason is not None:
+        raise ParamsError(f'{source}: {reason}' if source else reason)
     return tree
 
 

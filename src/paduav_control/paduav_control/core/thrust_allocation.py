@@ -83,7 +83,7 @@ class ThrustAllocation:
     @property
     def torque_limited(self):
         """True when the torque split scaled the roll or yaw demand down (core.torque_split)."""
-        return self.torque_scale[0] < 1.0 or self.torque_scale[1] < 1.0
+        return torque_scaled(self.torque_scale)
 
     @classmethod
     def from_split(cls, split):
@@ -121,6 +121,16 @@ class ThrustSplit(NamedTuple):
     T_x: tuple
     T_z: tuple
     torque_scale: tuple
+
+    @property
+    def torque_limited(self):
+        """True when the torque split scaled the roll or yaw demand down (core.torque_split)."""
+        return torque_scaled(self.torque_scale)
+
+
+def torque_scaled(torque_scale):
+    """True when either scale (mu, lambda) of the torque split is below 1 [-]."""
+    return torque_scale[0] < 1.0 or torque_scale[1] < 1.0
 
 
 class ThrustMemory(NamedTuple):

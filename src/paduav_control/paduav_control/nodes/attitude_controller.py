@@ -26,6 +26,8 @@ answered yet, it re-sends the status of the last step it answered (the position 
 be waiting for it: a lost message).
 """
 
+import math
+
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -34,6 +36,7 @@ from sensor_msgs.msg import JointState
 from paduav_control.core import so3
 from paduav_control.core.errors import InvalidInput
 from paduav_control.core.extensions import commanded_force, torque_joint_angles
+from paduav_control.core.options import taper_rule_error
 from paduav_control.core.types import AllocationStatus, SubplaneCommand
 from paduav_control.nodes.base_node import PaduavNode
 from paduav_control.nodes.conversions import (
@@ -125,10 +128,9 @@ class AttitudeControllerNode(PaduavNode):
             return None
         start, end = (values[n] if n in values else
                       (self.p(n) if self.has_parameter(n) else None) for n in names)
-        if start is not None and end is not None and not start < end:
-            return (f'control.force_taper_start_deg must be below control.force_taper_end_deg, '
-                    f'got {start!r} >= {end!r}')
-        return None
+        if start is None or end is None:
+            return None
+        return taper_rule_error(math.radians(start), math.radians(end))
 
     def _on_setpoint(self, msg):
         got = self.accept('attitude_setpoint', msg_to_setpoint, msg)
