@@ -170,17 +170,18 @@ class LockstepProtocol:
         timeout = self.p('nodes.plant.command_timeout')
         resend = self.p('nodes.plant.resend_after')
         missing = [i for i in (1, 2) if self.fresh[i] is None]
+        starting = self.k == 0 and now - self.wall_start < self.p('nodes.plant.startup_timeout')
         if self.mode != 'lockstep':
             if self._rt_timer is not None:
                 return                          # paced: plant_realtime holds or waits
-            if now - self.wall_start >= self.p('nodes.plant.startup_timeout'):
+            if not starting:
                 self.count('startup_incomplete')
                 self.get_logger().error(
                     f'no command for the first step after {now - self.wall_start:.1f} s '
                     '(wall): starting the realtime run anyway')
                 self.start_pacing('startup timeout')
                 return
-        if self.k == 0 and now - self.wall_start < self.p('nodes.plant.startup_timeout'):
+        if starting:
             # First step: the graph is complete as the plant sees it, but a node's publisher
             # may not have matched its subscriber yet (discovery is not symmetric), and a
             # message published before that is lost. Send the same messages again every
@@ -202,7 +203,6 @@ class LockstepProtocol:
             # same step again; the nodes that answered repeat their answer, the others
             # compute it now, so the run stays the deterministic one.
             self._resent = True
-            missing = [i for i in (1, 2) if self.fresh[i] is None]
             self.count('step_resends')
             self.get_logger().warn(f't = {self.world.t:.3f} s: no command from subplane '
                                    f'{" and ".join(str(i) for i in missing)} after '
