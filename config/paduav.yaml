@@ -27,26 +27,29 @@
                                   # (docs/conventions.md, "Position loop gains")
       k_xi: 6.25                  # 1/s^2, attitude gain (scaled by M_res, eq. 55). Table 2: 2.0
                                   # (poles -0.44, -4.56 1/s: a 2.3 s time constant). 6.25 with
-                                  # k_omega 5 puts both poles at -2.5 1/s, below the joint loop's
-                                  # 3.75 rad/s; GM 8, PM 55 deg over the delay/lag envelope
+                                  # k_omega 5 puts both poles at -2.5 1/s, well below the joint
+                                  # loop's 6.25 rad/s (the pitch torque follows the joints; -3
+                                  # 1/s already fails stressed runs at 40-50 ms of rotor lag);
+                                  # GM 8.8, PM 55 deg over the delay/lag envelope
                                   # (docs/conventions.md "Attitude gains")
       k_omega: 5.0                # 1/s, angular-rate gain (Table 2)
-      k_xi_roll: 20.25            # 1/s^2, body x (roll) axis, M_xx = 0.052 kg m^2 (pitch, yaw
-      k_omega_roll: 9.0           # 1/s: 0.42, 0.47): no joint in its loop (the roll torque is
+      k_xi_roll: 39.0625          # 1/s^2, body x (roll) axis, M_xx = 0.052 kg m^2 (pitch, yaw
+      k_omega_roll: 12.5          # 1/s: 0.42, 0.47): no joint in its loop (the roll torque is
                                   # the subplanes' own), so it is designed like the joint loop
-                                  # itself: both poles at -4.5 1/s, worst case over delays
-                                  # 0-0.02 s and rotor lag 0-0.05 s GM 4.6, PM 41 deg
+                                  # itself: both poles at -6.25 1/s, worst case over delays
+                                  # 0-0.02 s and rotor lag 0-0.05 s GM 3.1, PM 30.5 deg
                                   # (docs/conventions.md "Attitude gains"). Paper: k_xi, k_omega
-      k_p_beta: 0.2953125         # N m/rad, joint angle gain (eq. 64). Table 2: 2.0. Designed on
+      k_p_beta: 0.8203125         # N m/rad, joint angle gain (eq. 64). Table 2: 2.0. Designed on
                                   # the sampled joint loop with delay and rotor lag
                                   # (core.joint_design, docs/conventions.md "Joint loop
-                                  # design"): J_iyy w_n^2 at w_n = 3.75 rad/s
-      k_d_beta: 0.1575            # N m s/rad, joint rate gain: 2 J_iyy w_n (damping 1). Table 2
+                                  # design"): J_iyy w_n^2 at w_n = 6.25 rad/s
+      k_d_beta: 0.2625            # N m s/rad, joint rate gain: 2 J_iyy w_n (damping 1). Table 2
                                   # gives 5.0 (unstable with the 0.01 s joint delay), this file
                                   # had 2.0 (unstable at 0.02 s or with a 30 ms rotor lag:
                                   # tau_y limit-cycles at +-2 N m). Worst case over joint
-                                  # delays 0-0.02 s and rotor lag 0-0.05 s: GM 5.7 (15 dB),
-                                  # PM 46 deg, delay margin 0.11 s
+                                  # delays 0-0.02 s and rotor lag 0-0.05 s: GM 3.1 (9.8 dB),
+                                  # PM 30.5 deg, delay margin 0.047 s; at the paper's 0.01 s
+                                  # and no lag GM 9.7, PM 67 deg
       hysteresis_delta: 0.1       # rad, delta of the hybrid jump set (eq. 27-28)
       # control-core additions (not in Table 2; docs/conventions.md, "Control core")
       force_eps: 0.1              # N, allocation: projection / zero-force blend threshold

@@ -16,8 +16,12 @@
       omega_dot_filter_tau: 0.1   # s, of omega_dot_d (0.02): torque noise M sigma/(tau1 tau2),
                                   # 3.2 -> 0.25 N m at the vertical (docs/conventions.md,
                                   # "Feed-forward filtering")
-      k_xi_roll: 20.25            # 1/s^2, body x (roll) axis: both poles at -4.5 1/s (pitch and
-      k_omega_roll: 9.0           # 1/s  yaw -2.5), docs/conventions.md "Attitude gains"
+      k_xi_roll: 39.0625          # 1/s^2, body x (roll) axis: both poles at -6.25 1/s (pitch and
+      k_omega_roll: 12.5          # 1/s  yaw -2.5), designed like the joint loop
+                                  # (docs/conventions.md "Attitude gains")
+      k_p_beta: 0.8203125         # N m/rad, joint loop at w_n 6.25 rad/s, damping 1: worst case
+      k_d_beta: 0.2625            # N m s/rad  GM 3.1, PM 30.5 deg over delays 0-0.02 s and
+                                  # rotor lag 0-0.05 s (docs/conventions.md "Joint loop design")
     control:
       integral_gain: 0.5          # 1/s^3, k_i of the position integral (Routh bound
                                   # k_v k_p / 1.3 = 2.46 with a 30 % heavier plant)

@@ -9,6 +9,7 @@
       k_p: 1.2                    # 1/s^2, Table 2
       k_v: 1.2                    # 1/s, Table 2
       k_xi: 2.0                   # 1/s^2, Table 2
+      k_omega: 5.0                # 1/s, Table 2
       k_xi_roll: 2.0              # 1/s^2, the same gains on every axis (Table 2)
       k_omega_roll: 5.0           # 1/s
       k_p_beta: 2.0               # N m/rad, Table 2

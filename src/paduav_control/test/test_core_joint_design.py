@@ -11,7 +11,8 @@ from paduav_control.core import joint_design as jd
 J_YY = 0.021          # kg m^2, Table 1
 T = 0.005             # s, 200 Hz
 ENVELOPE = jd.Envelope(J_YY, T, max_delay=0.02, max_lag=0.05)
-DESIGN = (0.2953125, 0.1575)    # k_p_beta, k_d_beta of design_gains(ENVELOPE) (w_n 3.75 rad/s)
+DESIGN = (0.8203125, 0.2625)    # k_p_beta, k_d_beta of design_gains(ENVELOPE) (w_n 6.25 rad/s)
+MIN_PM = 30.0                   # deg, the design's phase margin floor (docs/conventions.md)
 
 
 @pytest.mark.parametrize('lag', [0.0, 0.001, 0.03, 0.05, 0.2])
@@ -81,24 +82,32 @@ def test_delay_margin_is_consistent_with_the_eigenvalues():
 
 
 def test_designed_gains_have_the_stated_margins_over_the_envelope():
-    # docs/conventions.md "Joint loop design": GM >= 2 (6 dB), PM >= 45 deg, delays 0..0.02 s,
-    # rotor lag 0..0.05 s
+    # docs/conventions.md "Joint loop design": GM >= 2 (6 dB), PM >= 30 deg, delays 0..0.02 s,
+    # rotor lag 0..0.05 s; stated there: GM 3.1, PM 30.5 deg, delay margin 0.047 s
     w = jd.worst_margins(*DESIGN, ENVELOPE)
     assert w.spectral_radius < 1.0
-    assert w.gain_margin >= 5.0
-    assert w.phase_margin_deg >= 45.0
-    assert w.delay_margin >= 0.1
+    assert w.gain_margin >= 3.0
+    assert w.phase_margin_deg >= MIN_PM
+    assert w.delay_margin >= 0.045
+    # at the paper's 0.01 s joint delay with no rotor lag: GM 9.7, PM 67 deg
+    paper = jd.margins(*DESIGN, J_YY, T, 0.0, 2, 2)
+    assert paper.gain_margin >= 9.0 and paper.phase_margin_deg >= 65.0
     # and different delays on the angle and rate streams at the envelope's edge
     for d_a, d_r in ((0, 4), (4, 0), (4, 2)):
         assert jd.spectral_radius(*DESIGN, J_YY, T, 0.05, d_a, d_r) < 1.0
 
 
 def test_design_gains_picks_the_fastest_bandwidth_meeting_the_margins():
-    k_p, k_d, wn, m = jd.design_gains(ENVELOPE, bandwidths=np.arange(3.0, 4.51, 0.25))
+    k_p, k_d, wn, m = jd.design_gains(ENVELOPE, min_phase_margin_deg=MIN_PM,
+                                      bandwidths=np.arange(5.0, 7.51, 0.25))
     assert (k_p, k_d) == pytest.approx(DESIGN)
-    assert wn == 3.75 and m.phase_margin_deg >= 45.0
-    faster = jd.worst_margins(J_YY * 4.0 ** 2, 2.0 * J_YY * 4.0, ENVELOPE)
-    assert faster.phase_margin_deg < 45.0
+    assert wn == 6.25 and m.phase_margin_deg >= MIN_PM
+    faster = jd.worst_margins(J_YY * 6.5 ** 2, 2.0 * J_YY * 6.5, ENVELOPE)
+    assert faster.phase_margin_deg < MIN_PM
+    # the shipped joint gains are this design
+    from paduav_control.core.params import load_params
+    g = load_params().gains
+    assert (g.k_p_beta, g.k_d_beta) == pytest.approx(DESIGN)
     with pytest.raises(ValueError):
         jd.design_gains(ENVELOPE, min_phase_margin_deg=89.0, bandwidths=[3.0, 4.0])
 
@@ -114,13 +123,18 @@ def test_delay_steps_rounds_up_to_whole_periods():
 def test_shipped_roll_gains_keep_their_margins():
     # docs/conventions.md "Attitude gains": the roll axis is the joint loop's model (an inertia
     # behind the rotor lag and the attitude delays); the shipped gains are design_gains on the
-    # normalised axis (J = 1) at PM >= 40 deg, both poles at -4.5 1/s
+    # normalised axis (J = 1) at PM >= 30 deg, both poles at -6.25 1/s; pitch and yaw, whose
+    # torque follows the joints, stay at -2.5 1/s with PM >= 55 deg
     from paduav_control.core.params import load_params
     g = load_params().gains
     unit = jd.Envelope(1.0, T, max_delay=0.02, max_lag=0.05)
-    k_p, k_d, wn, _ = jd.design_gains(unit, min_phase_margin_deg=40.0,
-                                      bandwidths=np.arange(3.0, 6.01, 0.25))
-    assert (g.k_xi_roll, g.k_omega_roll) == pytest.approx((k_p, k_d)) and wn == 4.5
+    k_p, k_d, wn, _ = jd.design_gains(unit, min_phase_margin_deg=MIN_PM,
+                                      bandwidths=np.arange(3.0, 8.01, 0.25))
+    assert (g.k_xi_roll, g.k_omega_roll) == pytest.approx((k_p, k_d)) and wn == 6.25
     w = jd.worst_margins(g.k_xi_roll, g.k_omega_roll, unit)
-    assert w.spectral_radius < 1.0 and w.gain_margin >= 4.5
-    assert w.phase_margin_deg >= 40.0 and w.delay_margin >= 0.08
+    assert w.spectral_radius < 1.0 and w.gain_margin >= 3.0
+    assert w.phase_margin_deg >= MIN_PM and w.delay_margin >= 0.045
+    assert (g.k_xi, g.k_omega) == pytest.approx((2.5 ** 2, 2.0 * 2.5))
+    w = jd.worst_margins(g.k_xi, g.k_omega, unit)
+    assert w.spectral_radius < 1.0 and w.gain_margin >= 8.5
+    assert w.phase_margin_deg >= 55.0 and w.delay_margin >= 0.19

@@ -23,7 +23,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, '..', '..', '..'))
 PAPER_PROFILE = os.path.join(ROOT, 'config', 'profiles', 'paper.yaml')
 HARDWARE_PROFILE = os.path.join(ROOT, 'config', 'profiles', 'hardware.yaml')
-DESIGNED = {'k_p_beta': 0.2953125, 'k_d_beta': 0.1575}     # core.joint_design, docs
+DESIGNED = {'k_p_beta': 0.8203125, 'k_d_beta': 0.2625}     # core.joint_design, docs
 
 
 def _params(profile='hardware', overrides=()):
