@@ -11,7 +11,7 @@ from paduav_control.core import joint_design as jd
 J_YY = 0.021          # kg m^2, Table 1
 T = 0.005             # s, 200 Hz
 ENVELOPE = jd.Envelope(J_YY, T, max_delay=0.02, max_lag=0.05)
-DESIGN = (0.8203125, 0.2625)    # k_p_beta, k_d_beta of design_gains(ENVELOPE) (w_n 6.25 rad/s)
+DESIGN = (0.8203125, 0.2625)    # k_p_beta, k_d_beta of design_gains(ENVELOPE, PM >= 30): w_n 6.25
 MIN_PM = 30.0                   # deg, the design's phase margin floor (docs/conventions.md)
 
 
