@@ -7,6 +7,7 @@ import pytest
 from scipy.linalg import expm
 
 from paduav_control.core import joint_design as jd
+from paduav_control.core.params import load_params
 
 J_YY = 0.021          # kg m^2, Table 1
 T = 0.005             # s, 200 Hz
@@ -105,7 +106,6 @@ def test_design_gains_picks_the_fastest_bandwidth_meeting_the_margins():
     faster = jd.worst_margins(J_YY * 6.5 ** 2, 2.0 * J_YY * 6.5, ENVELOPE)
     assert faster.phase_margin_deg < MIN_PM
     # the shipped joint gains are this design
-    from paduav_control.core.params import load_params
     g = load_params().gains
     assert (g.k_p_beta, g.k_d_beta) == pytest.approx(DESIGN)
     with pytest.raises(ValueError):
@@ -125,7 +125,6 @@ def test_shipped_roll_gains_keep_their_margins():
     # behind the rotor lag and the attitude delays); the shipped gains are design_gains on the
     # normalised axis (J = 1) at PM >= 30 deg, both poles at -6.25 1/s; pitch and yaw, whose
     # torque follows the joints, stay at -2.5 1/s with PM >= 55 deg
-    from paduav_control.core.params import load_params
     g = load_params().gains
     unit = jd.Envelope(1.0, T, max_delay=0.02, max_lag=0.05)
     k_p, k_d, wn, _ = jd.design_gains(unit, min_phase_margin_deg=MIN_PM,

@@ -23,7 +23,6 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, '..', '..', '..'))
 PAPER_PROFILE = os.path.join(ROOT, 'config', 'profiles', 'paper.yaml')
 HARDWARE_PROFILE = os.path.join(ROOT, 'config', 'profiles', 'hardware.yaml')
-DESIGNED = {'k_p_beta': 0.8203125, 'k_d_beta': 0.2625}     # core.joint_design, docs
 
 
 def _params(profile='hardware', overrides=()):
@@ -101,7 +100,9 @@ def test_designed_joint_gains_hold_at_doubled_delay_and_50ms_lag():
     assert sat_paper > 0.3
     # WITH the designed gains (shipped) THEN no limit cycle: tau_y never at its limit and the
     # joints track within two degrees at the vertical
-    s, tab = _run(prof, duration=12.0, scenario_params=_stressed(prof, DESIGNED))
+    shipped = _params('shipped').gains     # core.joint_design (test_core_joint_design.py)
+    designed = {'k_p_beta': shipped.k_p_beta, 'k_d_beta': shipped.k_d_beta}
+    s, tab = _run(prof, duration=12.0, scenario_params=_stressed(prof, designed))
     sat, jerr = _joint_stats(tab)
     assert not s['diverged'] and sat < 0.01 and jerr < 2.0
 
